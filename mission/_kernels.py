@@ -1,9 +1,11 @@
-"""Compiled kernel of the path cost (numba): the same arithmetic as :meth:`mission.cost.PathCost.terms_numpy`.
+"""Compiled kernels of the path cost (numba): the same arithmetic as :meth:`mission.cost.PathCost.terms_numpy`.
 
 Profiling showed the numpy cost at about 6 ms per population of 50 paths on paper-35 (the gathers of the
-broad phase dominate), which would put the seed's budget of 55,000 evaluations at 6-7 s. This kernel walks
-each sample once, visits only the obstacles of its broad-phase cell and allocates nothing, which brings a
-population call well under a millisecond. ``tests/test_cost.py`` checks it against the numpy reference.
+broad phase dominate), which would put the seed's budget of 55,000 evaluations at 6-7 s. :func:`path_costs`
+walks each path segment by segment: the branch-free sample arithmetic runs in vectorised loops, the
+obstacles are visited only for the sample's broad-phase cell, nothing is allocated per path, and a path
+whose cost is certainly above a given limit is abandoned early (an optimiser that only needs to know
+"better than X or not" passes X). ``tests/mission/test_cost.py`` checks it against the numpy reference.
 """
 
 from __future__ import annotations
@@ -12,6 +14,19 @@ import math
 
 import numpy as np
 from numba import njit
+
+# Reassociation and reciprocal division let LLVM vectorise the sample loops; no nnan/ninf: inf is a real value
+# here (an unbounded limit, an empty margin).
+FAST = {"nsz", "arcp", "contract", "reassoc"}
+
+# Layout of the ``params`` vector of :func:`path_costs` (built once per cost by ``PathCost``).
+(P_SPACING, P_MAX_PER_SEGMENT, P_CELL, P_NX, P_NY, P_SIZE_X, P_SIZE_Y, P_SIZE_Z, P_CLEARANCE, P_FLOOR,
+ P_INFLUENCE, P_SAMPLE_MARGIN, P_V_MAX, P_TILT_MAX, P_GRAVITY, P_W_DYNAMIC, P_W_GEOMETRIC, P_MAX_LENGTH) = range(18)
+N_PARAMS = 18
+# Columns of the ``(P, 7)`` result of :func:`path_costs`.
+OUT_COST, OUT_LENGTH, OUT_VIOLATION, OUT_VIOLATED, OUT_DYNAMIC, OUT_MIN_MARGIN, OUT_COMPLETE = range(7)
+# Table columns: the fields of ObstacleArrays in order (kind, cx, cy, cos_yaw, sin_yaw, hx, hy, base, top, reach).
+T_KIND, T_CX, T_CY, T_COS, T_SIN, T_HX, T_HY, T_BASE, T_TOP = range(9)
 
 
 @njit(cache=True, nogil=True, inline="always", error_model="numpy")
@@ -43,32 +58,63 @@ def _obstacle_distance(px, py, pz, cell, cells, kind, cx, cy, cyaw, syaw, hx, hy
     return best
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
-def path_terms(knots, spacing, max_per_segment, cells, nx, ny, cell_m, kind, cx, cy, cyaw, syaw, hx, hy, base, top,
-               size_x, size_y, size_z, clearance, floor, influence, sample_margin, v_max, tilt_max_rad,
-               gravity):
-    tan_tilt_max = math.tan(tilt_max_rad)
-    """Length, violation, violated flag, dynamic excess and minimum margin of each path.
+@njit(cache=True, nogil=True, error_model="numpy", fastmath=FAST)
+def path_costs(x, start, goal, limit, cells, table, params):
+    """Cost and its terms for each row of ``x`` (P, 3K): the path through start, K waypoints and goal.
 
-    knots: (P, n, 3) start, waypoints, goal. Each segment is sampled at ``ceil(chord / spacing)`` equal
-    parameter steps (at least 2, at most ``max_per_segment``). Returns five (P,) arrays.
+    Returns ``(P, 7)``: cost, length, violation, violated (0/1), dynamic excess, minimum margin, complete (0/1).
+    Each segment is sampled at ``ceil(chord / spacing)`` equal parameter steps (at least 2, at most
+    ``max_per_segment``).
+
+    ``limit`` (P,) bounds the work. Every term only grows along the path, so a row can be dropped as soon
+    as what is known is certainly above its limit: the chord lengths (the spline passes through the knots,
+    so it is at least that long), then the length and the dynamic excess, then, at its first intrusion,
+    the infeasibility offset. Such a row gets cost ``inf`` and complete 0 (its other columns are partial);
+    every other row is evaluated exactly as with an ``inf`` limit. The clearance pass, the dearest, runs last.
     """
-    p_count, n, _ = knots.shape
-    length = np.zeros(p_count)
-    violation = np.zeros(p_count)
-    violated = np.zeros(p_count, dtype=np.bool_)
-    dynamic = np.zeros(p_count)
-    min_margin = np.full(p_count, np.inf)
-    sentinel = kind.shape[0] - 1
+    spacing = params[P_SPACING]
+    max_per_segment = int(params[P_MAX_PER_SEGMENT])
+    cell_m = params[P_CELL]
+    nx = int(params[P_NX])
+    ny = int(params[P_NY])
+    size_x, size_y, size_z = params[P_SIZE_X], params[P_SIZE_Y], params[P_SIZE_Z]
+    clearance, floor, influence = params[P_CLEARANCE], params[P_FLOOR], params[P_INFLUENCE]
+    sample_margin, v_max, tilt_max_rad = params[P_SAMPLE_MARGIN], params[P_V_MAX], params[P_TILT_MAX]
+    gravity, w_dyn, w_geo = params[P_GRAVITY], params[P_W_DYNAMIC], params[P_W_GEOMETRIC]
+    max_length = params[P_MAX_LENGTH]
+    tan_tilt = math.tan(tilt_max_rad)
+    tan2 = tan_tilt * tan_tilt
+    vv = v_max * v_max
+    p_count = x.shape[0]
+    n = x.shape[1] // 3 + 2
+    total = n - 1
+    out = np.empty((p_count, 7))
+    sentinel = table.shape[0] - 1
     width = cells.shape[1]
-    h = np.empty(n - 1)
+    y = np.empty((n, 3))
+    h = np.empty(total)
+    rest = np.empty(n)  # rest[i]: chord length from knot i to the goal
     m = np.zeros((n, 3))
     c = np.empty(max(n - 2, 1))
     d = np.empty((max(n - 2, 1), 3))
-    slope = np.empty((n - 1, 3))
+    slope = np.empty((total, 3))
+    cap = total * max_per_segment + 1
+    px_ = np.empty(cap)
+    py_ = np.empty(cap)
+    pz_ = np.empty(cap)
+    step = np.empty(cap)  # step[q]: distance from sample q - 1 to sample q
+    dyn = np.empty(cap)
+    axy2 = np.empty(cap)
+    a_up = np.empty(cap)
+    intr = np.empty(cap)
     for p in range(p_count):
-        y = knots[p]
-        for i in range(n - 1):
+        for a in range(3):
+            y[0, a] = start[a]
+            y[n - 1, a] = goal[a]
+        for i in range(1, n - 1):
+            for a in range(3):
+                y[i, a] = x[p, 3 * (i - 1) + a]
+        for i in range(total):
             dx = y[i + 1, 0] - y[i, 0]
             dy = y[i + 1, 1] - y[i, 1]
             dz = y[i + 1, 2] - y[i, 2]
@@ -76,6 +122,21 @@ def path_terms(knots, spacing, max_per_segment, cells, nx, ny, cell_m, kind, cx,
             slope[i, 0] = dx / h[i]
             slope[i, 1] = dy / h[i]
             slope[i, 2] = dz / h[i]
+        rest[n - 1] = 0.0
+        for i in range(n - 2, -1, -1):
+            rest[i] = rest[i + 1] + h[i]
+        # give up only when certainly above the limit (the rounding of the sums stays far below this slack)
+        give_up = limit[p] + 1e-9 * (1.0 + abs(limit[p]))
+        if rest[0] > give_up:
+            out[p, OUT_COST] = np.inf
+            out[p, OUT_LENGTH] = rest[0]
+            out[p, OUT_VIOLATION] = 0.0
+            out[p, OUT_VIOLATED] = 0.0
+            out[p, OUT_DYNAMIC] = 0.0
+            out[p, OUT_MIN_MARGIN] = np.inf
+            out[p, OUT_COMPLETE] = 0.0
+            continue
+        # natural spline second derivatives (Thomas algorithm)
         for a in range(3):
             m[0, a] = 0.0
             m[n - 1, a] = 0.0
@@ -95,93 +156,132 @@ def path_terms(knots, spacing, max_per_segment, cells, nx, ny, cell_m, kind, cx,
             for i in range(k - 2, -1, -1):
                 for a in range(3):
                     m[i + 1, a] = d[i, a] - c[i] * m[i + 2, a]
-        # walk the samples
-        prev_x = 0.0
-        prev_y = 0.0
-        prev_z = 0.0
-        prev_intr = 0.0
-        prev_dyn = 0.0
-        total = n - 1
+        # pass 1: position, speed excess and acceleration of every sample, segment by segment (branch-free:
+        # these loops vectorise)
+        n_samples = 0
         for i in range(total):
             hi = h[i]
             per_segment = min(max(int(math.ceil(hi / spacing)), 2), max_per_segment)
-            last = i == total - 1
-            count = per_segment + 1 if last else per_segment
+            count = per_segment + 1 if i == total - 1 else per_segment
+            inv = 1.0 / per_segment
+            y0x, y0y, y0z = y[i, 0], y[i, 1], y[i, 2]
+            y1x, y1y, y1z = y[i + 1, 0], y[i + 1, 1], y[i + 1, 2]
+            m0x, m0y, m0z = m[i, 0], m[i, 1], m[i, 2]
+            m1x, m1y, m1z = m[i + 1, 0], m[i + 1, 1], m[i + 1, 2]
+            s0x, s0y, s0z = slope[i, 0], slope[i, 1], slope[i, 2]
+            h6 = hi * hi / 6.0
+            hh = hi / 6.0
             for j in range(count):
-                u = j / per_segment
+                u = j * inv
                 w = 1.0 - u
-                f0 = hi * hi / 6.0 * (w * w * w - w)
-                f1 = hi * hi / 6.0 * (u * u * u - u)
-                g0 = hi / 6.0 * (1.0 - 3.0 * w * w)
-                g1 = hi / 6.0 * (3.0 * u * u - 1.0)
-                px = y[i, 0] * w + y[i + 1, 0] * u + m[i, 0] * f0 + m[i + 1, 0] * f1
-                py = y[i, 1] * w + y[i + 1, 1] * u + m[i, 1] * f0 + m[i + 1, 1] * f1
-                pz = y[i, 2] * w + y[i + 1, 2] * u + m[i, 2] * f0 + m[i + 1, 2] * f1
-                vx = slope[i, 0] + m[i, 0] * g0 + m[i + 1, 0] * g1
-                vy = slope[i, 1] + m[i, 1] * g0 + m[i + 1, 1] * g1
-                vz = slope[i, 2] + m[i, 2] * g0 + m[i + 1, 2] * g1
-                ax = (m[i, 0] * w + m[i + 1, 0] * u) * v_max * v_max
-                ay = (m[i, 1] * w + m[i + 1, 1] * u) * v_max * v_max
-                az = (m[i, 2] * w + m[i + 1, 2] * u) * v_max * v_max
-                # clearance margin
+                f0 = h6 * (w * w * w - w)
+                f1 = h6 * (u * u * u - u)
+                g0 = hh * (1.0 - 3.0 * w * w)
+                g1 = hh * (3.0 * u * u - 1.0)
+                vx = s0x + m0x * g0 + m1x * g1
+                vy = s0y + m0y * g0 + m1y * g1
+                vz = s0z + m0z * g0 + m1z * g1
+                ax = (m0x * w + m1x * u) * vv
+                ay = (m0y * w + m1y * u) * vv
+                az = (m0z * w + m1z * u) * vv
+                q = n_samples + j
+                px_[q] = y0x * w + y1x * u + m0x * f0 + m1x * f1
+                py_[q] = y0y * w + y1y * u + m0y * f0 + m1y * f1
+                pz_[q] = y0z * w + y1z * u + m0z * f0 + m1z * f1
+                dyn[q] = max(math.sqrt(vx * vx + vy * vy + vz * vz) - 1.0, 0.0) * v_max
+                axy2[q] = ax * ax + ay * ay
+                a_up[q] = max(gravity + az, 1e-3)
+            n_samples += count
+        # pass 2: tilt excess (Eq. 19) where over the limit; the length and the dynamic integral
+        for q in range(n_samples):
+            au = a_up[q]
+            if axy2[q] > tan2 * au * au:
+                dyn[q] += math.atan2(math.sqrt(axy2[q]), au) - tilt_max_rad
+        step[0] = 0.0
+        length = 0.0
+        dynamic2 = 0.0  # twice the trapezoid sum
+        for q in range(1, n_samples):
+            ex = px_[q] - px_[q - 1]
+            ey = py_[q] - py_[q - 1]
+            ez = pz_[q] - pz_[q - 1]
+            st = math.sqrt(ex * ex + ey * ey + ez * ez)
+            step[q] = st
+            length += st
+            dynamic2 += st * (dyn[q] + dyn[q - 1])
+        violated = length > max_length
+        low = length + w_dyn * 0.5 * dynamic2
+        offset_in = violated or low >= max_length
+        if offset_in:
+            low += max_length
+        complete = not (low > give_up)
+        violation2 = 0.0
+        min_margin = np.inf
+        if complete:
+            # pass 3: clearance of every sample: walls, then the obstacles of its broad-phase cell
+            for q in range(n_samples):
+                px, py, pz = px_[q], py_[q], pz_[q]
                 wall = min(min(px, size_x - px), min(py, size_y - py)) - clearance
                 wall = min(wall, min(size_z - pz - clearance, pz - floor))
                 ix = min(max(int(px / cell_m), 0), nx - 1) if px > 0.0 else 0
                 iy = min(max(int(py / cell_m), 0), ny - 1) if py > 0.0 else 0
-                # nearest obstacle among the broad-phase cell's list (inlined: a call per sample costs more
-                # than the distances themselves)
-                od = influence
                 cell = ix * ny + iy
-                for k in range(width):
-                    jo = cells[cell, k]
+                # Inlined on purpose (same maths as _obstacle_distance): a call per sample, even inlined by
+                # numba, passes the arrays with reference counting and measured 2x slower for the whole kernel.
+                od = influence
+                for kk in range(width):
+                    jo = cells[cell, kk]
                     if jo == sentinel:
                         break
-                    ddx = px - cx[jo]
-                    ddy = py - cy[jo]
-                    if kind[jo] > 0.5:
-                        lx = cyaw[jo] * ddx + syaw[jo] * ddy
-                        ly = -syaw[jo] * ddx + cyaw[jo] * ddy
-                        qx = abs(lx) - hx[jo]
-                        qy = abs(ly) - hy[jo]
+                    dv = max(table[jo, T_BASE] - pz, pz - table[jo, T_TOP])
+                    if dv >= od:
+                        continue  # the vertical gap alone is at least the nearest so far
+                    ddx = px - table[jo, T_CX]
+                    ddy = py - table[jo, T_CY]
+                    if table[jo, T_KIND] > 0.5:
+                        cos_yaw, sin_yaw = table[jo, T_COS], table[jo, T_SIN]
+                        qx = abs(cos_yaw * ddx + sin_yaw * ddy) - table[jo, T_HX]
+                        qy = abs(-sin_yaw * ddx + cos_yaw * ddy) - table[jo, T_HY]
+                        if max(qx, qy) >= od:
+                            continue  # a box is at least its largest axis gap away
                         ox = max(qx, 0.0)
                         oy = max(qy, 0.0)
                         dh = math.sqrt(ox * ox + oy * oy) + min(max(qx, qy), 0.0)
                     else:
-                        dh = math.sqrt(ddx * ddx + ddy * ddy) - hx[jo]
-                    dv = max(base[jo] - pz, pz - top[jo])
+                        r2 = ddx * ddx + ddy * ddy
+                        reach = table[jo, T_HX] + od
+                        if r2 >= reach * reach:
+                            continue
+                        dh = math.sqrt(r2) - table[jo, T_HX]
                     oh = max(dh, 0.0)
                     ov = max(dv, 0.0)
                     dd = math.sqrt(oh * oh + ov * ov) + min(max(dh, dv), 0.0)
                     if dd < od:
                         od = dd
                 margin = min(wall, od - clearance)
-                if margin < min_margin[p]:
-                    min_margin[p] = margin
-                intr = sample_margin - margin
-                if intr > 0.0:
-                    violated[p] = True
-                else:
-                    intr = 0.0
-                speed_ex = max(math.sqrt(vx * vx + vy * vy + vz * vz) - 1.0, 0.0) * v_max
-                a_xy = math.sqrt(ax * ax + ay * ay)
-                a_up = max(gravity + az, 1e-3)
-                dyn = speed_ex
-                if a_xy > tan_tilt_max * a_up:
-                    dyn += math.atan2(a_xy, a_up) - tilt_max_rad
-                if i > 0 or j > 0:
-                    sx = px - prev_x
-                    sy = py - prev_y
-                    sz = pz - prev_z
-                    step = math.sqrt(sx * sx + sy * sy + sz * sz)
-                    length[p] += step
-                    violation[p] += 0.5 * step * (intr + prev_intr)
-                    dynamic[p] += 0.5 * step * (dyn + prev_dyn)
-                prev_x = px
-                prev_y = py
-                prev_z = pz
-                prev_intr = intr
-                prev_dyn = dyn
-    return length, violation, violated, dynamic, min_margin
+                min_margin = min(min_margin, margin)
+                into = sample_margin - margin
+                intr[q] = max(into, 0.0)
+                if into > 0.0 and not violated:
+                    violated = True
+                    if not offset_in and low + max_length > give_up:  # the offset alone puts it over
+                        complete = False
+                        break
+            if complete:
+                for q in range(1, n_samples):
+                    violation2 += step[q] * (intr[q] + intr[q - 1])
+        violation = 0.5 * violation2
+        dynamic = 0.5 * dynamic2
+        cost = length + w_dyn * dynamic
+        if violated or cost >= max_length:
+            cost += max_length + w_geo * violation
+        out[p, OUT_COST] = cost if complete else np.inf
+        out[p, OUT_LENGTH] = length
+        out[p, OUT_VIOLATION] = violation
+        out[p, OUT_VIOLATED] = 1.0 if violated else 0.0
+        out[p, OUT_DYNAMIC] = dynamic
+        out[p, OUT_MIN_MARGIN] = min_margin
+        out[p, OUT_COMPLETE] = 1.0 if complete else 0.0
+    return out
 
 
 @njit(cache=True, nogil=True, inline="always", error_model="numpy")

@@ -37,7 +37,7 @@ class ClearanceField:
 
     @staticmethod
     def build(room_map: RoomMap, profile: SafetyProfile = NORMAL, *, influence_m: float | None = None,
-              cell_m: float = 0.5) -> ClearanceField:
+              cell_m: float = 0.25) -> ClearanceField:
         size = np.asarray(room_map.size_m, dtype=float)
         clearance = profile.clearance_m
         influence = clearance + 0.05 if influence_m is None else influence_m
@@ -45,7 +45,7 @@ class ClearanceField:
         ny = max(int(np.ceil(size[1] / cell_m)), 1)
         arrays = room_map.arrays
         n = len(arrays)
-        lists: list[list[int]] = [[] for _ in range(nx * ny)]
+        cell_of: list[np.ndarray] = []  # (cell, obstacle) pairs, obstacle by obstacle
         if n:
             grow = arrays.reach + influence
             ix0 = np.clip(np.floor((arrays.cx - grow) / cell_m).astype(int), 0, nx - 1)
@@ -53,23 +53,32 @@ class ClearanceField:
             iy0 = np.clip(np.floor((arrays.cy - grow) / cell_m).astype(int), 0, ny - 1)
             iy1 = np.clip(np.floor((arrays.cy + grow) / cell_m).astype(int), 0, ny - 1)
             for j in range(n):
-                for ix in range(ix0[j], ix1[j] + 1):
-                    # distance from the obstacle centre to the cell rectangle, per row of cells
-                    x_lo, x_hi = ix * cell_m, (ix + 1) * cell_m
-                    dx = max(x_lo - arrays.cx[j], 0.0, arrays.cx[j] - x_hi)
-                    for iy in range(iy0[j], iy1[j] + 1):
-                        y_lo, y_hi = iy * cell_m, (iy + 1) * cell_m
-                        dy = max(y_lo - arrays.cy[j], 0.0, arrays.cy[j] - y_hi)
-                        if np.hypot(dx, dy) <= grow[j]:
-                            lists[ix * ny + iy].append(j)
-        width = max(1, max((len(c) for c in lists), default=1))
+                # distance from the obstacle centre to each cell rectangle of its bounding block
+                ix = np.arange(ix0[j], ix1[j] + 1)
+                iy = np.arange(iy0[j], iy1[j] + 1)
+                dx = np.maximum(np.maximum(ix * cell_m - arrays.cx[j], 0.0), arrays.cx[j] - (ix + 1) * cell_m)
+                dy = np.maximum(np.maximum(iy * cell_m - arrays.cy[j], 0.0), arrays.cy[j] - (iy + 1) * cell_m)
+                near = np.hypot(dx[:, None], dy[None, :]) <= grow[j]
+                cell_of.append((ix[:, None] * ny + iy[None, :])[near])
+        owner = np.repeat(np.arange(n), [len(c) for c in cell_of]) if n else np.zeros(0, dtype=int)
+        flat = np.concatenate(cell_of) if cell_of else np.zeros(0, dtype=int)
+        order = np.argsort(flat, kind="stable")  # by cell; within a cell, by obstacle index
+        flat, owner = flat[order], owner[order]
+        counts = np.bincount(flat, minlength=nx * ny)
+        width = max(1, int(counts.max()) if counts.size else 1)
+        first = np.concatenate(([0], np.cumsum(counts)[:-1]))
         cells = np.full((nx * ny, width), n, dtype=np.intp)
-        for i, c in enumerate(lists):
-            cells[i, : len(c)] = c
+        cells[flat, np.arange(flat.size) - first[flat]] = owner
         sentinel = ObstacleArrays(*(np.array([v]) for v in (0.0, -1e6, -1e6, 1.0, 0.0, 1.0, 1.0, 0.0, 1.0, 1.0)))
         table = ObstacleArrays(*(np.concatenate([getattr(arrays, f), getattr(sentinel, f)])
                                  for f in ObstacleArrays.__dataclass_fields__))
         return ClearanceField(size, clearance, profile.floor_m, influence, cell_m, (nx, ny), table, cells)
+
+    def table_rows(self) -> FloatArray:
+        """The obstacle table as one C-contiguous ``(N + 1, 10)`` array (columns in ObstacleArrays order)."""
+        t = self.table
+        return np.ascontiguousarray(np.stack([getattr(t, f) for f in ObstacleArrays.__dataclass_fields__],
+                                             axis=1))
 
     @property
     def max_per_cell(self) -> int:

@@ -21,7 +21,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._kernels import path_terms
+from ._kernels import (
+    N_PARAMS,
+    OUT_COMPLETE,
+    OUT_COST,
+    OUT_DYNAMIC,
+    OUT_LENGTH,
+    OUT_MIN_MARGIN,
+    OUT_VIOLATED,
+    OUT_VIOLATION,
+    path_costs,
+)
 from .broadphase import ClearanceField
 from .geometry import FloatArray
 from .optim.base import Bounds
@@ -54,13 +64,23 @@ class PathCost:
     field_: ClearanceField | None = None
 
     def __post_init__(self) -> None:
-        self.start_m = np.asarray(self.start_m, dtype=float)
-        self.goal_m = np.asarray(self.goal_m, dtype=float)
+        self.start_m = np.ascontiguousarray(self.start_m, dtype=float)
+        self.goal_m = np.ascontiguousarray(self.goal_m, dtype=float)
         if self.field_ is None:
             self.field_ = ClearanceField.build(self.room_map, self.profile)
         size = np.asarray(self.room_map.size_m, dtype=float)
         self.max_length_m = 20.0 * float(np.linalg.norm(size))
         self.tan_tilt_max = float(np.tan(np.radians(self.profile.tilt_max_deg)))
+        f, w = self.field_, self.weights
+        self._table = f.table_rows()
+        self._cells = np.ascontiguousarray(f.cells)
+        self._params = np.array([
+            w.sample_spacing_m, w.max_samples_per_segment, f.cell_m, f.shape[0], f.shape[1], *f.size_m,
+            f.clearance_m, f.floor_m, f.influence_m, w.sample_margin_m, self.profile.v_max_m_s,
+            float(np.arctan(self.tan_tilt_max)), GRAVITY_M_S2, w.dynamic, w.geometric, self.max_length_m],
+            dtype=float)
+        assert self._params.shape == (N_PARAMS,)
+        self._no_limit = np.full(64, np.inf)
 
     @property
     def bounds(self) -> Bounds:
@@ -83,26 +103,37 @@ class PathCost:
         out[:, -1] = self.goal_m
         return out
 
-    def samples_per_segment(self, spline: SplineBatch) -> int:
-        longest = float(np.max(spline.h)) if spline.h.size else 0.0
-        count = int(np.ceil(longest / self.weights.sample_spacing_m))
-        return int(np.clip(count, 4, self.weights.max_samples_per_segment))
+    def _rows(self, x: FloatArray) -> FloatArray:
+        if not (type(x) is np.ndarray and x.ndim == 2 and x.dtype == np.float64 and x.flags.c_contiguous):
+            x = np.asarray(x, dtype=float)
+            if x.ndim == 1:
+                x = x[None]
+            x = np.ascontiguousarray(x)
+        if x.shape[1] != 3 * self.n_waypoints:
+            raise ValueError(f"path cost needs rows of {3 * self.n_waypoints} values, got shape {x.shape}")
+        return x
+
+    def _limits(self, limit: FloatArray | None, rows: int) -> FloatArray:
+        if limit is None:
+            if rows > self._no_limit.shape[0]:
+                self._no_limit = np.full(rows, np.inf)
+            return self._no_limit[:rows]
+        if not (type(limit) is np.ndarray and limit.shape == (rows,) and limit.dtype == np.float64
+                and limit.flags.c_contiguous):
+            limit = np.ascontiguousarray(np.broadcast_to(np.asarray(limit, dtype=float), (rows,)))
+        return limit
+
+    def _evaluate(self, x: FloatArray, limit: FloatArray | None) -> FloatArray:
+        x = self._rows(x)
+        return path_costs(x, self.start_m, self.goal_m, self._limits(limit, x.shape[0]), self._cells, self._table,
+                          self._params)
 
     def terms(self, x: FloatArray) -> dict[str, FloatArray]:
         """Length, geometric violation and dynamic excess of each path (all ``(P,)``), compiled kernel."""
-        knots = self.knots(x)
-        f = self.field_
-        assert f is not None
-        t = f.table
-        length, violation, violated, dynamic, min_margin = path_terms(
-            knots, self.weights.sample_spacing_m, self.weights.max_samples_per_segment, f.cells, f.shape[0],
-            f.shape[1], f.cell_m, t.kind, t.cx, t.cy, t.cos_yaw, t.sin_yaw,
-            t.hx, t.hy, t.base, t.top, float(f.size_m[0]), float(f.size_m[1]), float(f.size_m[2]),
-            f.clearance_m, f.floor_m, f.influence_m, self.weights.sample_margin_m, self.profile.v_max_m_s,
-            float(np.arctan(self.tan_tilt_max)), GRAVITY_M_S2)
-        violated = violated | (length > self.max_length_m)
-        return {"length": length, "violation": violation, "violated": violated, "dynamic": dynamic,
-                "min_margin": min_margin}
+        out = self._evaluate(x, None)
+        return {"length": out[:, OUT_LENGTH], "violation": out[:, OUT_VIOLATION],
+                "violated": out[:, OUT_VIOLATED] > 0.5, "dynamic": out[:, OUT_DYNAMIC],
+                "min_margin": out[:, OUT_MIN_MARGIN]}
 
     def terms_numpy(self, x: FloatArray) -> dict[str, FloatArray]:
         """Reference implementation of :meth:`terms` in plain numpy (slow; used to test the kernel)."""
@@ -136,12 +167,22 @@ class PathCost:
         return {k: np.array(v_) for k, v_ in out.items()}
 
     def __call__(self, x: FloatArray) -> FloatArray:
-        t = self.terms(x)
-        w = self.weights
-        cost = t["length"] + w.dynamic * t["dynamic"]
-        infeasible = np.asarray(t["violated"], dtype=bool) | (cost >= self.max_length_m)
-        penalty = self.max_length_m + w.geometric * t["violation"]
-        return np.where(infeasible, cost + penalty, cost)
+        """Cost of each row of ``x`` (P, 3K), shape ``(P,)``."""
+        return self._evaluate(x, None)[:, OUT_COST].copy()
+
+    def bounded(self, x: FloatArray, limit: FloatArray) -> FloatArray:
+        """Like ``self(x)``, except that a row whose cost is above ``limit[row]`` may come back as ``inf``
+        (its evaluation was abandoned as soon as the cost was certainly above the limit).
+
+        Exact for the decisions "is this row's cost below / at most the limit?", so an optimiser that only
+        compares a candidate with a known cost (a WCA stream with its river, a DE trial with its target)
+        takes the same path as with full evaluations, for a fraction of the work.
+        """
+        return self._evaluate(x, limit)[:, OUT_COST].copy()
+
+    def abandoned(self, x: FloatArray, limit: FloatArray) -> FloatArray:
+        """Which rows :meth:`bounded` gives up on (bool ``(P,)``; for tests and benchmarks)."""
+        return self._evaluate(x, limit)[:, OUT_COMPLETE] < 0.5
 
     def is_feasible_cost(self, cost: float) -> bool:
         return bool(cost < self.max_length_m)

@@ -304,3 +304,43 @@ def test_wca_hs_without_hs_phase_is_plain_wca():
         rastrigin, RASTRIGIN_BOUNDS, np.random.default_rng(13))
     plain = WCA(population=20, iterations=30).minimize(rastrigin, RASTRIGIN_BOUNDS, np.random.default_rng(13))
     assert hybrid.history == plain.history and hybrid.evaluations == plain.evaluations
+
+
+# ---------------------------------------------------------------- bounded evaluation
+class BoundedSphere:
+    """A sphere that gives up (inf) on every row above its limit, and counts how often it did."""
+
+    def __init__(self):
+        self.given_up = 0
+
+    def __call__(self, x):
+        return sphere(x)
+
+    def bounded(self, x, limit):
+        cost = sphere(x)
+        above = cost > limit
+        self.given_up += int(above.sum())
+        return np.where(above, np.inf, cost)
+
+
+@pytest.mark.parametrize("name", ["wca-hs", "wca", "hs", "de"])
+def test_bounded_evaluation_takes_the_same_path_as_full_evaluation(name):
+    # WCA's streams, HS's new harmonies and DE's trials are only compared with one known cost; giving up on
+    # the rows above it must not change a single decision.
+    bounded = BoundedSphere()
+    fast = make_optimizer(name, iterations=60).minimize(bounded, SPHERE_BOUNDS, np.random.default_rng(4))
+    full = make_optimizer(name, iterations=60).minimize(sphere, SPHERE_BOUNDS, np.random.default_rng(4))
+    assert bounded.given_up > 0
+    np.testing.assert_array_equal(fast.best_x, full.best_x)
+    assert fast.history == full.history and fast.evaluations == full.evaluations
+
+
+def test_counting_objective_falls_back_to_full_evaluation_and_counts_the_abandoned():
+    plain = Run(sphere, SPHERE_BOUNDS, None).f
+    x = SPHERE_BOUNDS.uniform(np.random.default_rng(0), 8)
+    np.testing.assert_array_equal(plain.bounded(x, np.zeros(8)), sphere(x))
+    assert plain.abandoned == 0 and plain.evaluations == 8
+    counting = Run(BoundedSphere(), SPHERE_BOUNDS, None).f
+    cost = counting.bounded(x, np.full(8, np.median(sphere(x))))
+    assert counting.abandoned == int(np.isinf(cost).sum()) == 4 and counting.evaluations == 8
+    assert counting.best_cost == sphere(x).min()

@@ -66,26 +66,67 @@ class OptimResult:
     extra: dict[str, object] = field(default_factory=dict)
 
 
+class BoundedObjective(Protocol):
+    """An objective that can stop early on rows it can prove are above a limit.
+
+    ``bounded(X, limit)`` returns the exact cost of every row whose cost is at most ``limit[row]``; a row
+    above its limit may come back as ``inf`` instead. :class:`mission.cost.PathCost` is one.
+    """
+
+    def __call__(self, x: FloatArray) -> FloatArray: ...
+
+    def bounded(self, x: FloatArray, limit: FloatArray) -> FloatArray: ...
+
+
 class CountingObjective:
-    """Wraps an objective to count evaluations and remember the best point ever evaluated."""
+    """Wraps an objective to count evaluations and remember the best point ever evaluated.
+
+    :meth:`bounded` is for optimisers whose decision about a candidate is only "is it better than this known
+    cost?" (a WCA stream against its river, a harmony against the worst of the memory, a DE trial against its
+    target): it uses the objective's own ``bounded`` when it has one (see :class:`BoundedObjective`) and a
+    full evaluation otherwise. An abandoned row still counts as an evaluation; ``abandoned`` counts them.
+    """
 
     def __init__(self, objective: Objective, bounds: Bounds):
         self._objective = objective
+        self._bounded = getattr(objective, "bounded", None)
         self.bounds = bounds
         self.evaluations = 0
+        self.abandoned = 0
         self.best_cost = np.inf
         self.best_x = bounds.lower + 0.5 * bounds.span
 
     def __call__(self, x: FloatArray) -> FloatArray:
-        x = np.atleast_2d(np.asarray(x, dtype=float))
-        cost = np.asarray(self._objective(x), dtype=float).reshape(x.shape[0])
-        cost = np.where(np.isfinite(cost), cost, np.inf)
+        x = _rows(x)
+        return self._count(x, np.asarray(self._objective(x), dtype=float).reshape(x.shape[0]))
+
+    def bounded(self, x: FloatArray, limit: FloatArray) -> FloatArray:
+        """Costs of the rows of ``x``, exact where at most ``limit`` (shape ``(P,)``); others may be inf."""
+        if self._bounded is None:
+            return self(x)
+        x = _rows(x)
+        cost = self._count(x, np.asarray(self._bounded(x, limit), dtype=float).reshape(x.shape[0]))
+        self.abandoned += int(np.count_nonzero(cost == np.inf))
+        return cost
+
+    def _count(self, x: FloatArray, cost: FloatArray) -> FloatArray:
         self.evaluations += x.shape[0]
-        i = int(np.argmin(cost))
-        if cost[i] < self.best_cost:
-            self.best_cost = float(cost[i])
+        i = int(cost.argmin())
+        best = cost[i]
+        if not best > -np.inf:  # NaN (argmin finds the first NaN) or -inf: both count as +inf
+            cost = np.where(np.isfinite(cost), cost, np.inf)
+            i = int(cost.argmin())
+            best = cost[i]
+        if best < self.best_cost:
+            self.best_cost = float(best)
             self.best_x = x[i].copy()
         return cost
+
+
+def _rows(x: FloatArray) -> FloatArray:
+    if type(x) is np.ndarray and x.ndim == 2 and x.dtype == np.float64:
+        return x
+    return np.atleast_2d(np.asarray(x, dtype=float))
 
 
 class Optimizer(Protocol):

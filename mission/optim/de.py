@@ -51,7 +51,7 @@ class DE(Named):
             trial = np.where(cross, mutant, pop)
             np.minimum(trial, ub, out=trial)
             np.maximum(trial, lb, out=trial)
-            tc = fobj(trial)
+            tc = fobj.bounded(trial, cost)  # a trial only matters if not worse than its target
             win = tc <= cost
             pop[win] = trial[win]
             cost[win] = tc[win]

@@ -67,6 +67,7 @@ class HS(Named):
         ratio = self.bw_end / self.bw_start
         order = np.argsort(cost, kind="stable")
         memory, cost = memory[order], cost[order]
+        limit = np.empty(batch)
         for t in range(self.iterations):
             bw = (self.bw_start * ratio ** (t / steps)) * span
             u = rng.random((batch, dim))  # u < HMCR: memory consideration; u < HMCR * PAR: also pitch
@@ -77,7 +78,9 @@ class HS(Named):
             new += (u < p_pitch) * bw * (2.0 * rng.random((batch, dim)) - 1.0)
             np.minimum(new, ub, out=new)
             np.maximum(new, lb, out=new)
-            memory, cost = merge_best(memory, cost, new, f(new), hms)
+            # a harmony no better than the worst of the memory never enters it: evaluate it against that
+            limit.fill(cost[-1])
+            memory, cost = merge_best(memory, cost, new, f.bounded(new, limit), hms)
             if run.end_iteration():
                 break
         return memory, cost

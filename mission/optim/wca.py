@@ -39,6 +39,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ._common import Named, Run, check_initial, check_positive
+from ._wca_steps import evaporation, flow_rivers, flow_streams, sea_to_front, settle_streams
 from .base import Bounds, FloatArray, IterationCallback, Objective, OptimResult, initial_population
 
 IntArray = NDArray[np.int64]
@@ -131,74 +132,47 @@ class WCA(Named):
         n_sea = int(ns[0])
         guide = np.repeat(np.arange(nsr), ns)  # guide row of each stream
         river_of_stream = guide[n_sea:] - 1  # river index (0..nsr-2) of each river-stream
-        starts = np.concatenate(([0], np.cumsum(ns)[:-1]))
-        pad = np.full((nsr, int(ns.max())), n_stream)  # per-group stream indices, padded with a +inf slot
-        for group in range(nsr):
-            pad[group, : ns[group]] = starts[group] + np.arange(ns[group])
-        groups = np.arange(nsr)
-        cs_ext = np.empty(n_stream + 1)
-        cs_ext[n_stream] = np.inf
+        starts = np.concatenate(([0], np.cumsum(ns)[:-1])).astype(np.int64)
+        limit = np.empty(n_stream)  # each stream's guide cost: the one decision its cost feeds
+        rain = np.zeros(max(nsr - 1, 0), dtype=bool)
+        near = np.zeros(n_sea, dtype=bool)
 
-        streams = pop[nsr:]  # views into pop: swaps write rows of pop in place
+        streams = pop[nsr:]  # views into pop: the steps write rows of pop in place
         sea_streams = streams[:n_sea]
         river_streams = streams[n_sea:]
         rivers = pop[1:nsr]
         sea = pop[0]
         c, dmax, sqrt_mu, p_rain = self.c, self.d_max, math.sqrt(self.mu), self.rain_probability
         shrink = 1.0 - 1.0 / self.iterations
-        minimum, maximum = np.minimum, np.maximum
         rained = 0
 
+        # The draws every iteration makes, in order (streams' rand, rivers' rand, evaporation's rand), come
+        # from one call: Generator.random fills its output in order, so this is the same stream of numbers.
+        n_r_streams, n_r_rivers = n_stream * dim, (nsr - 1) * dim
+        n_draws = n_r_streams + n_r_rivers + nsr - 1
         for _ in range(self.iterations):
-            # Streams -> sea (one scalar rand each) and streams -> rivers (rand(1, D)), one batch.
-            r = rng.random((n_stream, dim))
-            r[:n_sea] = r[:n_sea, :1]
-            step = pop.take(guide, axis=0)
-            step -= streams
-            step *= r
-            step *= c
-            streams += step
-            minimum(streams, ub, out=streams)
-            maximum(streams, lb, out=streams)
-            cs_ext[:n_stream] = f(streams)
-            cost[nsr:] = cs_ext[:n_stream]
-            m = cs_ext.take(pad)
-            am = m.argmin(axis=1)
-            better = m[groups, am] < cost[:nsr]
-            if better.any():
-                g = np.flatnonzero(better)
-                rows = pad[g, am[g]] + nsr
-                pop[g], pop[rows] = pop[rows], pop[g]  # fancy indexing copies: a true swap
-                cost[g], cost[rows] = cost[rows], cost[g]
-                k = int(np.argmin(cost[:nsr]))
-                if k:
-                    pop[[0, k]] = pop[[k, 0]]
-                    cost[[0, k]] = cost[[k, 0]]
+            draws = rng.random(n_draws)
+            # Streams -> sea (one scalar rand each) and streams -> rivers (rand(1, D)), one batch. A stream's
+            # cost only decides whether it swaps with its guide, so it is evaluated against the guide's cost.
+            flow_streams(pop, cost, guide, draws[:n_r_streams].reshape(n_stream, dim), n_sea, nsr, c, lb, ub, limit)
+            settle_streams(pop, cost, f.bounded(streams, limit), starts, ns, nsr)
             if nsr > 1:
-                # Rivers -> sea.
-                rivers += c * rng.random((nsr - 1, dim)) * (sea - rivers)
-                minimum(rivers, ub, out=rivers)
-                maximum(rivers, lb, out=rivers)
+                # Rivers -> sea (full evaluations: a river's cost is the bar for its streams).
+                flow_rivers(pop, draws[n_r_streams:n_r_streams + n_r_rivers].reshape(nsr - 1, dim), nsr, c, lb, ub)
                 cost[1:nsr] = f(rivers)
-                k = int(np.argmin(cost[:nsr]))
-                if k:
-                    pop[[0, k]] = pop[[k, 0]]
-                    cost[[0, k]] = cost[[k, 0]]
-                # Evaporation: rivers near the sea (or by chance) rain their streams anew in the box.
-                d = rivers - sea
-                rain = (rng.random(nsr - 1) < p_rain) | ((d * d).sum(axis=1) < dmax * dmax)
-                if rain.any():
-                    mask = rain[river_of_stream]
-                    n_new = int(mask.sum())
-                    river_streams[mask] = minimum(lb + rng.random((n_new, dim)) * span, ub)
-                    rained += n_new
-            if n_sea:
-                d = sea_streams - sea
-                near = (d * d).sum(axis=1) < dmax * dmax
-                if near.any():
-                    idx = np.flatnonzero(near)
-                    sea_streams[idx] = np.clip(sea + sqrt_mu * rng.standard_normal((idx.size, dim)), lb, ub)
-                    rained += idx.size
+                sea_to_front(pop, cost, nsr)
+            # Evaporation: rivers near the sea (or by chance), and sea streams within d_max of the sea.
+            n_rain, n_near = evaporation(pop, draws[n_r_streams + n_r_rivers:], p_rain, dmax * dmax, nsr, n_sea,
+                                         rain, near)
+            if n_rain:  # a raining river's streams rain anew anywhere in the box
+                mask = rain[river_of_stream]
+                n_new = int(mask.sum())
+                river_streams[mask] = np.minimum(lb + rng.random((n_new, dim)) * span, ub)
+                rained += n_new
+            if n_near:  # the sea's streams within d_max rain near the sea
+                idx = np.flatnonzero(near)
+                sea_streams[idx] = np.clip(sea + sqrt_mu * rng.standard_normal((idx.size, dim)), lb, ub)
+                rained += idx.size
             dmax *= shrink  # d_max -= d_max / max_it
             if observer is not None:
                 observer(pop, cost)

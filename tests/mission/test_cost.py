@@ -71,3 +71,29 @@ def test_bounds_keep_waypoints_inside_the_inflated_room():
     assert b.dim == 15
     assert np.all(b.lower.reshape(5, 3) == [0.35, 0.35, 0.2])
     assert np.allclose(b.upper.reshape(5, 3), [9.65, 9.65, 2.65])
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), spread=st.floats(0.05, 3.0), slack=st.floats(-2.0, 2.0))
+def test_bounded_cost_is_exact_up_to_the_limit_and_gives_up_only_above_it(seed, spread, slack):
+    m = MAPS["paper-35"]
+    cost = PathCost(m, m.start, m.goal, 5)
+    rng = np.random.default_rng(seed)
+    line = np.linspace(m.start, m.goal, 7)[1:-1].reshape(-1)
+    x = cost.bounds.clip(line + rng.normal(0, spread, (40, 15)))
+    full = cost(x)
+    limit = full + slack * rng.random(40)  # some limits above the cost, some below
+    limit[::7] = full[::7]  # ties are "at most the limit": exact
+    got = cost.bounded(x, limit)
+    at_most = full <= limit
+    np.testing.assert_array_equal(got[at_most], full[at_most])
+    assert np.all((got[~at_most] == full[~at_most]) | np.isinf(got[~at_most]))
+    np.testing.assert_array_equal(cost.abandoned(x, limit), np.isinf(got))
+
+
+def test_bounded_cost_gives_up_on_paths_whose_chords_alone_are_too_long():
+    m = MAPS["paper-35"]
+    cost = PathCost(m, m.start, m.goal, 5)
+    detour = np.tile([9.0, 0.5, 2.5, 0.5, 9.5, 0.5], 3)[:15].reshape(1, -1)
+    assert cost.bounded(detour, [10.0])[0] == np.inf
+    assert cost.bounded(detour, [np.inf])[0] == cost(detour)[0] > 10.0
