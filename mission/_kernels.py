@@ -23,10 +23,13 @@ FAST = {"nsz", "arcp", "contract", "reassoc"}
 (P_SPACING, P_MAX_PER_SEGMENT, P_CELL, P_NX, P_NY, P_SIZE_X, P_SIZE_Y, P_SIZE_Z, P_CLEARANCE, P_FLOOR,
  P_INFLUENCE, P_SAMPLE_MARGIN, P_V_MAX, P_TILT_MAX, P_GRAVITY, P_W_DYNAMIC, P_W_GEOMETRIC, P_MAX_LENGTH) = range(18)
 N_PARAMS = 18
-# Columns of the ``(P, 7)`` result of :func:`path_costs`.
+# Rows of the ``(7, P)`` result of :func:`path_costs`.
 OUT_COST, OUT_LENGTH, OUT_VIOLATION, OUT_VIOLATED, OUT_DYNAMIC, OUT_MIN_MARGIN, OUT_COMPLETE = range(7)
 # Table columns: the fields of ObstacleArrays in order (kind, cx, cy, cos_yaw, sin_yaw, hx, hy, base, top, reach).
 T_KIND, T_CX, T_CY, T_COS, T_SIN, T_HX, T_HY, T_BASE, T_TOP = range(9)
+# Three-point Gauss-Legendre nodes and weights on [0, 1], for the dynamic excess of each segment.
+GL_U = np.array([0.5 - 0.5 * math.sqrt(0.6), 0.5, 0.5 + 0.5 * math.sqrt(0.6)])
+GL_W = np.array([5.0 / 18.0, 8.0 / 18.0, 5.0 / 18.0])
 
 
 @njit(cache=True, nogil=True, inline="always", error_model="numpy")
@@ -58,13 +61,32 @@ def _obstacle_distance(px, py, pz, cell, cells, kind, cx, cy, cyaw, syaw, hx, hy
     return best
 
 
+@njit(cache=True, nogil=True, inline="always", error_model="numpy", fastmath=FAST)
+def _control_polygon_length(y, m, slope, h, i):
+    """Length of the Bezier control polygon of natural-spline segment ``i`` (an upper bound of its arc)."""
+    third = h / 3.0
+    e01 = 0.0
+    e23 = 0.0
+    e12 = 0.0
+    for a in range(3):
+        v0 = slope[i, a] - h * (2.0 * m[i, a] + m[i + 1, a]) / 6.0  # dp/ds at the segment's ends
+        v1 = slope[i, a] + h * (m[i, a] + 2.0 * m[i + 1, a]) / 6.0
+        p1 = y[i, a] + third * v0
+        p2 = y[i + 1, a] - third * v1
+        e01 += (third * v0) ** 2
+        e23 += (third * v1) ** 2
+        e12 += (p2 - p1) ** 2
+    return math.sqrt(e01) + math.sqrt(e12) + math.sqrt(e23)
+
+
 @njit(cache=True, nogil=True, error_model="numpy", fastmath=FAST)
 def path_costs(x, start, goal, limit, cells, table, params):
     """Cost and its terms for each row of ``x`` (P, 3K): the path through start, K waypoints and goal.
 
-    Returns ``(P, 7)``: cost, length, violation, violated (0/1), dynamic excess, minimum margin, complete (0/1).
-    Each segment is sampled at ``ceil(chord / spacing)`` equal parameter steps (at least 2, at most
-    ``max_per_segment``).
+    Returns ``(7, P)``: cost, length, violation, violated (0/1), dynamic excess, minimum margin, complete (0/1).
+    Each segment is sampled at ``ceil(L / spacing)`` equal parameter steps (at least 2, at most
+    ``max_per_segment``), ``L`` the length of its Bezier control polygon, which is never shorter than the arc:
+    a curved segment gets as many samples as its arc needs, not as its chord would suggest.
 
     ``limit`` (P,) bounds the work. Every term only grows along the path, so a row can be dropped as soon
     as what is known is certainly above its limit: the chord lengths (the spline passes through the knots,
@@ -88,7 +110,7 @@ def path_costs(x, start, goal, limit, cells, table, params):
     p_count = x.shape[0]
     n = x.shape[1] // 3 + 2
     total = n - 1
-    out = np.empty((p_count, 7))
+    out = np.empty((7, p_count))
     sentinel = table.shape[0] - 1
     width = cells.shape[1]
     y = np.empty((n, 3))
@@ -103,9 +125,6 @@ def path_costs(x, start, goal, limit, cells, table, params):
     py_ = np.empty(cap)
     pz_ = np.empty(cap)
     step = np.empty(cap)  # step[q]: distance from sample q - 1 to sample q
-    dyn = np.empty(cap)
-    axy2 = np.empty(cap)
-    a_up = np.empty(cap)
     intr = np.empty(cap)
     for p in range(p_count):
         for a in range(3):
@@ -128,13 +147,13 @@ def path_costs(x, start, goal, limit, cells, table, params):
         # give up only when certainly above the limit (the rounding of the sums stays far below this slack)
         give_up = limit[p] + 1e-9 * (1.0 + abs(limit[p]))
         if rest[0] > give_up:
-            out[p, OUT_COST] = np.inf
-            out[p, OUT_LENGTH] = rest[0]
-            out[p, OUT_VIOLATION] = 0.0
-            out[p, OUT_VIOLATED] = 0.0
-            out[p, OUT_DYNAMIC] = 0.0
-            out[p, OUT_MIN_MARGIN] = np.inf
-            out[p, OUT_COMPLETE] = 0.0
+            out[OUT_COST, p] = np.inf
+            out[OUT_LENGTH, p] = rest[0]
+            out[OUT_VIOLATION, p] = 0.0
+            out[OUT_VIOLATED, p] = 0.0
+            out[OUT_DYNAMIC, p] = 0.0
+            out[OUT_MIN_MARGIN, p] = np.inf
+            out[OUT_COMPLETE, p] = 0.0
             continue
         # natural spline second derivatives (Thomas algorithm)
         for a in range(3):
@@ -156,12 +175,14 @@ def path_costs(x, start, goal, limit, cells, table, params):
             for i in range(k - 2, -1, -1):
                 for a in range(3):
                     m[i + 1, a] = d[i, a] - c[i] * m[i + 2, a]
-        # pass 1: position, speed excess and acceleration of every sample, segment by segment (branch-free:
-        # these loops vectorise)
+        # pass 1: position of every sample, segment by segment (branch-free: these loops vectorise), and the
+        # speed and tilt excess of the timed spline, integrated over each segment at three Gauss-Legendre nodes
         n_samples = 0
+        dynamic = 0.0
         for i in range(total):
             hi = h[i]
-            per_segment = min(max(int(math.ceil(hi / spacing)), 2), max_per_segment)
+            per_segment = min(max(int(math.ceil(_control_polygon_length(y, m, slope, hi, i) / spacing)), 2),
+                              max_per_segment)
             count = per_segment + 1 if i == total - 1 else per_segment
             inv = 1.0 / per_segment
             y0x, y0y, y0z = y[i, 0], y[i, 1], y[i, 2]
@@ -176,6 +197,14 @@ def path_costs(x, start, goal, limit, cells, table, params):
                 w = 1.0 - u
                 f0 = h6 * (w * w * w - w)
                 f1 = h6 * (u * u * u - u)
+                q = n_samples + j
+                px_[q] = y0x * w + y1x * u + m0x * f0 + m1x * f1
+                py_[q] = y0y * w + y1y * u + m0y * f0 + m1y * f1
+                pz_[q] = y0z * w + y1z * u + m0z * f0 + m1z * f1
+            n_samples += count
+            for k in range(3):
+                u = GL_U[k]
+                w = 1.0 - u
                 g0 = hh * (1.0 - 3.0 * w * w)
                 g1 = hh * (3.0 * u * u - 1.0)
                 vx = s0x + m0x * g0 + m1x * g1
@@ -184,22 +213,16 @@ def path_costs(x, start, goal, limit, cells, table, params):
                 ax = (m0x * w + m1x * u) * vv
                 ay = (m0y * w + m1y * u) * vv
                 az = (m0z * w + m1z * u) * vv
-                q = n_samples + j
-                px_[q] = y0x * w + y1x * u + m0x * f0 + m1x * f1
-                py_[q] = y0y * w + y1y * u + m0y * f0 + m1y * f1
-                pz_[q] = y0z * w + y1z * u + m0z * f0 + m1z * f1
-                dyn[q] = max(math.sqrt(vx * vx + vy * vy + vz * vz) - 1.0, 0.0) * v_max
-                axy2[q] = ax * ax + ay * ay
-                a_up[q] = max(gravity + az, 1e-3)
-            n_samples += count
-        # pass 2: tilt excess (Eq. 19) where over the limit; the length and the dynamic integral
-        for q in range(n_samples):
-            au = a_up[q]
-            if axy2[q] > tan2 * au * au:
-                dyn[q] += math.atan2(math.sqrt(axy2[q]), au) - tilt_max_rad
+                speed = math.sqrt(vx * vx + vy * vy + vz * vz)  # |dp/ds|: ds = speed * h du
+                excess = max(speed - 1.0, 0.0) * v_max
+                a2 = ax * ax + ay * ay
+                au = max(gravity + az, 1e-3)
+                if a2 > tan2 * au * au:  # the seed's Eq. 19 over the tilt limit
+                    excess += math.atan2(math.sqrt(a2), au) - tilt_max_rad
+                dynamic += GL_W[k] * excess * speed * hi
+        # pass 2: the length of the samples' polyline
         step[0] = 0.0
         length = 0.0
-        dynamic2 = 0.0  # twice the trapezoid sum
         for q in range(1, n_samples):
             ex = px_[q] - px_[q - 1]
             ey = py_[q] - py_[q - 1]
@@ -207,9 +230,8 @@ def path_costs(x, start, goal, limit, cells, table, params):
             st = math.sqrt(ex * ex + ey * ey + ez * ez)
             step[q] = st
             length += st
-            dynamic2 += st * (dyn[q] + dyn[q - 1])
         violated = length > max_length
-        low = length + w_dyn * 0.5 * dynamic2
+        low = length + w_dyn * dynamic
         offset_in = violated or low >= max_length
         if offset_in:
             low += max_length
@@ -270,17 +292,16 @@ def path_costs(x, start, goal, limit, cells, table, params):
                 for q in range(1, n_samples):
                     violation2 += step[q] * (intr[q] + intr[q - 1])
         violation = 0.5 * violation2
-        dynamic = 0.5 * dynamic2
         cost = length + w_dyn * dynamic
         if violated or cost >= max_length:
             cost += max_length + w_geo * violation
-        out[p, OUT_COST] = cost if complete else np.inf
-        out[p, OUT_LENGTH] = length
-        out[p, OUT_VIOLATION] = violation
-        out[p, OUT_VIOLATED] = 1.0 if violated else 0.0
-        out[p, OUT_DYNAMIC] = dynamic
-        out[p, OUT_MIN_MARGIN] = min_margin
-        out[p, OUT_COMPLETE] = 1.0 if complete else 0.0
+        out[OUT_COST, p] = cost if complete else np.inf
+        out[OUT_LENGTH, p] = length
+        out[OUT_VIOLATION, p] = violation
+        out[OUT_VIOLATED, p] = 1.0 if violated else 0.0
+        out[OUT_DYNAMIC, p] = dynamic
+        out[OUT_MIN_MARGIN, p] = min_margin
+        out[OUT_COMPLETE, p] = 1.0 if complete else 0.0
     return out
 
 

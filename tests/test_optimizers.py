@@ -335,12 +335,13 @@ def test_bounded_evaluation_takes_the_same_path_as_full_evaluation(name):
     assert fast.history == full.history and fast.evaluations == full.evaluations
 
 
-def test_counting_objective_falls_back_to_full_evaluation_and_counts_the_abandoned():
+def test_counting_objective_falls_back_to_full_evaluation_and_never_records_an_abandoned_row():
     plain = Run(sphere, SPHERE_BOUNDS, None).f
     x = SPHERE_BOUNDS.uniform(np.random.default_rng(0), 8)
     np.testing.assert_array_equal(plain.bounded(x, np.zeros(8)), sphere(x))
-    assert plain.abandoned == 0 and plain.evaluations == 8
-    counting = Run(BoundedSphere(), SPHERE_BOUNDS, None).f
+    assert plain.evaluations == 8
+    objective = BoundedSphere()
+    counting = Run(objective, SPHERE_BOUNDS, None).f
     cost = counting.bounded(x, np.full(8, np.median(sphere(x))))
-    assert counting.abandoned == int(np.isinf(cost).sum()) == 4 and counting.evaluations == 8
+    assert objective.given_up == int(np.isinf(cost).sum()) == 4 and counting.evaluations == 8
     assert counting.best_cost == sphere(x).min()

@@ -90,19 +90,33 @@ def flow_rivers(pop, r, nsr, c, lb, ub):
 
 
 @njit(cache=True, nogil=True)
-def evaporation(pop, u, p_rain, dmax2, nsr, n_sea, rain, near):
-    """Which rivers evaporate (``u < p_rain`` or closer than d_max to the sea) and which sea streams are
-    closer than d_max to the sea; fills the boolean ``rain`` (Nsr - 1,) and ``near`` (n_sea,) and returns
-    ``(rivers raining, sea streams near)``."""
+def settle_then_flow_rivers(pop, cost, new_cost, starts, counts, nsr, r, c, lb, ub):
+    """:func:`settle_streams`, then :func:`flow_rivers` (one call: the two always follow each other)."""
+    settle_streams(pop, cost, new_cost, starts, counts, nsr)
+    flow_rivers(pop, r, nsr, c, lb, ub)
+
+
+@njit(cache=True, nogil=True)
+def settle_rivers_and_evaporate(pop, cost, river_cost, nsr, u, p_rain, dmax2, n_sea, river_of_stream, rain, near):
+    """Store the rivers' new costs and bring the best of sea and rivers to row 0; then evaporation: a river
+    evaporates when ``u < p_rain`` or it is closer than d_max to the sea, and all its streams rain; a sea
+    stream closer than d_max to the sea rains near it. Fills ``rain`` (one flag per river-stream) and
+    ``near`` (one per sea stream); returns ``(streams raining anew in the box, sea streams near the sea)``."""
+    for i in range(nsr - 1):
+        cost[1 + i] = river_cost[i]
+    sea_to_front(pop, cost, nsr)
     dim = pop.shape[1]
-    n_rain = 0
+    raining = np.zeros(max(nsr - 1, 1), dtype=np.bool_)
     for i in range(1, nsr):
         d2 = 0.0
         for d in range(dim):
             e = pop[i, d] - pop[0, d]
             d2 += e * e
-        rain[i - 1] = (u[i - 1] < p_rain) or (d2 < dmax2)
-        n_rain += rain[i - 1]
+        raining[i - 1] = (u[i - 1] < p_rain) or (d2 < dmax2)
+    n_rain = 0
+    for s in range(river_of_stream.shape[0]):
+        rain[s] = raining[river_of_stream[s]]
+        n_rain += rain[s]
     n_near = 0
     for s in range(n_sea):
         d2 = 0.0
@@ -113,3 +127,13 @@ def evaporation(pop, u, p_rain, dmax2, nsr, n_sea, rain, near):
         n_near += near[s]
     return n_rain, n_near
 
+
+@njit(cache=True, nogil=True)
+def rain_anew(pop, first_row, rain, draws, lb, span, ub):
+    """Row ``first_row + s`` for each flagged ``s`` takes the next row of ``draws``: ``min(lb + r * span, ub)``."""
+    k = 0
+    for s in range(rain.shape[0]):
+        if rain[s]:
+            for d in range(pop.shape[1]):
+                pop[first_row + s, d] = min(lb[d] + draws[k, d] * span[d], ub[d])
+            k += 1

@@ -84,7 +84,7 @@ class CountingObjective:
     :meth:`bounded` is for optimisers whose decision about a candidate is only "is it better than this known
     cost?" (a WCA stream against its river, a harmony against the worst of the memory, a DE trial against its
     target): it uses the objective's own ``bounded`` when it has one (see :class:`BoundedObjective`) and a
-    full evaluation otherwise. An abandoned row still counts as an evaluation; ``abandoned`` counts them.
+    full evaluation otherwise. An abandoned row still counts as an evaluation.
     """
 
     def __init__(self, objective: Objective, bounds: Bounds):
@@ -92,35 +92,38 @@ class CountingObjective:
         self._bounded = getattr(objective, "bounded", None)
         self.bounds = bounds
         self.evaluations = 0
-        self.abandoned = 0
         self.best_cost = np.inf
         self.best_x = bounds.lower + 0.5 * bounds.span
 
     def __call__(self, x: FloatArray) -> FloatArray:
         x = _rows(x)
-        return self._count(x, np.asarray(self._objective(x), dtype=float).reshape(x.shape[0]))
+        return self._count(x, _costs(self._objective(x), x.shape[0]))
 
     def bounded(self, x: FloatArray, limit: FloatArray) -> FloatArray:
         """Costs of the rows of ``x``, exact where at most ``limit`` (shape ``(P,)``); others may be inf."""
         if self._bounded is None:
             return self(x)
         x = _rows(x)
-        cost = self._count(x, np.asarray(self._bounded(x, limit), dtype=float).reshape(x.shape[0]))
-        self.abandoned += int(np.count_nonzero(cost == np.inf))
-        return cost
+        return self._count(x, _costs(self._bounded(x, limit), x.shape[0]))
 
     def _count(self, x: FloatArray, cost: FloatArray) -> FloatArray:
         self.evaluations += x.shape[0]
         i = int(cost.argmin())
-        best = cost[i]
+        best = float(cost[i])
         if not best > -np.inf:  # NaN (argmin finds the first NaN) or -inf: both count as +inf
             cost = np.where(np.isfinite(cost), cost, np.inf)
             i = int(cost.argmin())
-            best = cost[i]
+            best = float(cost[i])
         if best < self.best_cost:
-            self.best_cost = float(best)
+            self.best_cost = best
             self.best_x = x[i].copy()
         return cost
+
+
+def _costs(cost: object, rows: int) -> FloatArray:
+    if type(cost) is np.ndarray and cost.dtype == np.float64 and cost.shape == (rows,):
+        return cost
+    return np.asarray(cost, dtype=float).reshape(rows)
 
 
 def _rows(x: FloatArray) -> FloatArray:

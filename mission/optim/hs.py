@@ -20,7 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._common import Named, Run, check_initial, check_positive, merge_best
+from ._common import Named, Run, check_initial, check_positive
+from ._hs_steps import improvise, merge_best
 from .base import Bounds, FloatArray, IterationCallback, Objective, OptimResult, initial_population
 
 
@@ -61,26 +62,23 @@ class HS(Named):
         lb, ub, span = bounds.lower, bounds.upper, bounds.span
         hms, dim = memory.shape[0], bounds.dim
         batch = self.batch or hms
-        cols = np.arange(dim)
         p_pitch = self.hmcr * self.par
         steps = max(self.iterations - 1, 1)
         ratio = self.bw_end / self.bw_start
         order = np.argsort(cost, kind="stable")
         memory, cost = memory[order], cost[order]
         limit = np.empty(batch)
+        new = np.empty((batch, dim))
+        no_fresh = np.empty((0, 0))
         for t in range(self.iterations):
             bw = (self.bw_start * ratio ** (t / steps)) * span
             u = rng.random((batch, dim))  # u < HMCR: memory consideration; u < HMCR * PAR: also pitch
-            new = memory[rng.integers(hms, size=(batch, dim)), cols]
-            fresh = u >= self.hmcr
-            if fresh.any():
-                new[fresh] = (lb + rng.random((batch, dim)) * span)[fresh]
-            new += (u < p_pitch) * bw * (2.0 * rng.random((batch, dim)) - 1.0)
-            np.minimum(new, ub, out=new)
-            np.maximum(new, lb, out=new)
+            pick = rng.integers(hms, size=(batch, dim))
+            fresh = rng.random((batch, dim)) if (u >= self.hmcr).any() else no_fresh
+            improvise(memory, pick, u, fresh, rng.random((batch, dim)), self.hmcr, p_pitch, bw, lb, ub, span, new)
             # a harmony no better than the worst of the memory never enters it: evaluate it against that
             limit.fill(cost[-1])
-            memory, cost = merge_best(memory, cost, new, f.bounded(new, limit), hms)
+            memory, cost = merge_best(memory, cost, new, f.bounded(new, limit))
             if run.end_iteration():
                 break
         return memory, cost

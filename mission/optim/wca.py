@@ -39,7 +39,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ._common import Named, Run, check_initial, check_positive
-from ._wca_steps import evaporation, flow_rivers, flow_streams, sea_to_front, settle_streams
+from ._wca_steps import flow_streams, rain_anew, settle_rivers_and_evaporate, settle_streams, settle_then_flow_rivers
 from .base import Bounds, FloatArray, IterationCallback, Objective, OptimResult, initial_population
 
 IntArray = NDArray[np.int64]
@@ -134,12 +134,12 @@ class WCA(Named):
         river_of_stream = guide[n_sea:] - 1  # river index (0..nsr-2) of each river-stream
         starts = np.concatenate(([0], np.cumsum(ns)[:-1])).astype(np.int64)
         limit = np.empty(n_stream)  # each stream's guide cost: the one decision its cost feeds
-        rain = np.zeros(max(nsr - 1, 0), dtype=bool)
+        rain = np.zeros(n_stream - n_sea, dtype=bool)  # per river-stream: its river evaporated
+        no_rivers = np.empty(0)
         near = np.zeros(n_sea, dtype=bool)
 
         streams = pop[nsr:]  # views into pop: the steps write rows of pop in place
         sea_streams = streams[:n_sea]
-        river_streams = streams[n_sea:]
         rivers = pop[1:nsr]
         sea = pop[0]
         c, dmax, sqrt_mu, p_rain = self.c, self.d_max, math.sqrt(self.mu), self.rain_probability
@@ -155,20 +155,21 @@ class WCA(Named):
             # Streams -> sea (one scalar rand each) and streams -> rivers (rand(1, D)), one batch. A stream's
             # cost only decides whether it swaps with its guide, so it is evaluated against the guide's cost.
             flow_streams(pop, cost, guide, draws[:n_r_streams].reshape(n_stream, dim), n_sea, nsr, c, lb, ub, limit)
-            settle_streams(pop, cost, f.bounded(streams, limit), starts, ns, nsr)
+            new_cost = f.bounded(streams, limit)
             if nsr > 1:
-                # Rivers -> sea (full evaluations: a river's cost is the bar for its streams).
-                flow_rivers(pop, draws[n_r_streams:n_r_streams + n_r_rivers].reshape(nsr - 1, dim), nsr, c, lb, ub)
-                cost[1:nsr] = f(rivers)
-                sea_to_front(pop, cost, nsr)
+                # Group swaps, then rivers -> sea (full evaluations: a river's cost is the bar for its streams).
+                settle_then_flow_rivers(pop, cost, new_cost, starts, ns, nsr,
+                                        draws[n_r_streams:n_r_streams + n_r_rivers].reshape(nsr - 1, dim), c, lb, ub)
+                river_cost = f(rivers)
+            else:
+                settle_streams(pop, cost, new_cost, starts, ns, nsr)
+                river_cost = no_rivers
             # Evaporation: rivers near the sea (or by chance), and sea streams within d_max of the sea.
-            n_rain, n_near = evaporation(pop, draws[n_r_streams + n_r_rivers:], p_rain, dmax * dmax, nsr, n_sea,
-                                         rain, near)
+            n_rain, n_near = settle_rivers_and_evaporate(pop, cost, river_cost, nsr, draws[n_r_streams + n_r_rivers:],
+                                                         p_rain, dmax * dmax, n_sea, river_of_stream, rain, near)
             if n_rain:  # a raining river's streams rain anew anywhere in the box
-                mask = rain[river_of_stream]
-                n_new = int(mask.sum())
-                river_streams[mask] = np.minimum(lb + rng.random((n_new, dim)) * span, ub)
-                rained += n_new
+                rain_anew(pop, nsr + n_sea, rain, rng.random((n_rain, dim)), lb, span, ub)
+                rained += n_rain
             if n_near:  # the sea's streams within d_max rain near the sea
                 idx = np.flatnonzero(near)
                 sea_streams[idx] = np.clip(sea + sqrt_mu * rng.standard_normal((idx.size, dim)), lb, ub)
