@@ -9,7 +9,8 @@ Equal budgets: each mealpy peer gets exactly the evaluation count of the matchin
 termination is only checked once per epoch (and FFA makes up to pop^2 evaluations per epoch), so the wrapper
 stops the run by raising at evaluation budget + 1 and the best solution among the first ``budget`` evaluations
 is taken. The wall time of a run is that of ``optimizer.minimize`` / ``model.solve`` only (the cost object and
-the broad phase are built once per map, outside the timed region, for both).
+the broad phase are built once per map, outside the timed region, for both; our compiled kernels and optimiser
+steps are loaded from numba's cache by an untimed 2-iteration run first, as a long-running process would have).
 
 Initial conditions: for each seed one initial population of 50 is drawn and given to both sides (ours as
 ``initial=``, mealpy as ``starting_solutions=``). ``--init uniform``: uniform in the bounds (the seed's
@@ -133,6 +134,9 @@ def main() -> int:
             print("no route seed found for K =", k, file=sys.stderr)
             return 1
     cost(bounds.uniform(np.random.default_rng(0), pop))  # compile / warm the kernel outside the timing
+    for name in a.ours.split(","):  # and load each optimiser's compiled steps (numba's cache) once, untimed
+        make_optimizer(name, population=pop, iterations=2, hs_iterations=2).minimize(
+            cost, bounds, np.random.default_rng(0))
     runs: list[dict] = []
     for seed in parse_seeds(a.seeds):
         rng = np.random.default_rng(seed)
