@@ -158,6 +158,10 @@ class Executor:
                 self.room_map.resolve(place)
             except Exception as exc:  # MapError / PlanningInputError: the message says what is wrong
                 return {"ok": False, "error": str(exc).splitlines()[0]}
+            link = self.link.stats()
+            if not flying and not link.connected:  # an autopilot rebooting, a cable off: nothing to fly with
+                age = "" if link.heartbeat_age_s is None else f" for {link.heartbeat_age_s:.1f} s"
+                return {"ok": False, "error": f"goto {place}: no autopilot heartbeat{age} on {self.link.url}"}
         elif name in ("hold", "land", "abort"):
             if not flying:
                 return {"ok": False, "error": f"{name}: no mission in progress"}
