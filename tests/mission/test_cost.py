@@ -42,14 +42,19 @@ def test_broad_phase_margin_equals_exact_margin_below_the_influence_radius(name)
     assert np.all(fast[~near] >= f.influence_m - f.clearance_m - 1e-12)
 
 
-@settings(max_examples=25, deadline=None)
-@given(seed=st.integers(0, 2**31 - 1), spread=st.floats(0.05, 3.0))
-def test_any_feasible_path_costs_less_than_any_infeasible_one(seed, spread):
+def paths_around_the_straight_line(seed: int, spread: float) -> tuple[PathCost, np.ndarray, np.random.Generator]:
+    """paper-35's cost and 40 five-waypoint paths: the straight start-goal line plus N(0, spread) noise."""
     m = MAPS["paper-35"]
     cost = PathCost(m, m.start, m.goal, 5)
     rng = np.random.default_rng(seed)
     line = np.linspace(m.start, m.goal, 7)[1:-1].reshape(-1)
-    x = cost.bounds.clip(line + rng.normal(0, spread, (40, 15)))
+    return cost, cost.bounds.clip(line + rng.normal(0, spread, (40, 15))), rng
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), spread=st.floats(0.05, 3.0))
+def test_any_feasible_path_costs_less_than_any_infeasible_one(seed, spread):
+    cost, x, _ = paths_around_the_straight_line(seed, spread)
     c = cost(x)
     violated = cost.terms(x)["violated"]
     if violated.any() and (~violated).any():
@@ -76,11 +81,7 @@ def test_bounds_keep_waypoints_inside_the_inflated_room():
 @settings(max_examples=30, deadline=None)
 @given(seed=st.integers(0, 2**31 - 1), spread=st.floats(0.05, 3.0), slack=st.floats(-2.0, 2.0))
 def test_bounded_cost_is_exact_up_to_the_limit_and_gives_up_only_above_it(seed, spread, slack):
-    m = MAPS["paper-35"]
-    cost = PathCost(m, m.start, m.goal, 5)
-    rng = np.random.default_rng(seed)
-    line = np.linspace(m.start, m.goal, 7)[1:-1].reshape(-1)
-    x = cost.bounds.clip(line + rng.normal(0, spread, (40, 15)))
+    cost, x, rng = paths_around_the_straight_line(seed, spread)
     full = cost(x)
     limit = full + slack * rng.random(40)  # some limits above the cost, some below
     limit[::7] = full[::7]  # ties are "at most the limit": exact
