@@ -248,6 +248,15 @@ def _fly(args: argparse.Namespace) -> int:
 MISSION_STALL_S = 3.0  # a mission loop that has not read telemetry for this long counts as stalled
 
 
+def _warm_up_planner(session: _Session) -> None:
+    """Load the planner's compiled kernels now, not when the first mission plans (daemon only)."""
+    from companion.planning import warm_up
+
+    took = warm_up(session.room_map, session.cfg.planner, session.cfg.safety.safety_profile)
+    if took is not None:
+        session.events.emit("plan", f"planner ready (compiled kernels loaded in {took:.2f} s)")
+
+
 def _run(args: argparse.Namespace) -> int:
     cfg = _configure(args)
     map_path = args.map or cfg.mission.map
@@ -263,6 +272,7 @@ def _run(args: argparse.Namespace) -> int:
         session.open()
         assert session.executor is not None
         executor = session.executor
+        threading.Thread(target=_warm_up_planner, args=(session,), name="planner-warm-up", daemon=True).start()
         if sdnotify is not None:
             sdnotify.notify("READY=1")
         while not session.stop.is_set():

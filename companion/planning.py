@@ -7,7 +7,7 @@ straight line whose dense clearance is checked exactly like a real plan.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -60,6 +60,27 @@ def plan_leg(room_map: Any, start_m: Vec3, goal_m: Vec3, settings: PlannerSettin
             f"no feasible path from {_fmt(start_m)} to {_fmt(goal_m)} (min clearance "
             f"{result.min_clearance_m:.2f} m)")
     return result
+
+
+def warm_up(room_map: Any, settings: PlannerSettings, profile: SafetyProfile) -> float | None:
+    """Plan once with a two-iteration budget (dock to the first other place, or to the map's goal) so that
+    numba's compiled kernels are loaded before the first mission needs them (about 0.3 s per process).
+
+    Returns the seconds it took, or None when the map has nothing to plan between or the plan failed: a
+    warm-up never raises (the mission's own plan reports any real problem).
+    """
+    try:
+        dock = room_map.dock
+        targets = [p for name, p in room_map.places.items() if name != "dock"] + [room_map.goal]
+        goal = next((t for t in targets if t is not None and tuple(t) != tuple(dock)), None)
+        if goal is None:
+            return None
+        quick = replace(settings, iterations=2, hs_iterations=1)
+        t0 = time.monotonic()
+        plan_leg(room_map, tuple(dock), tuple(goal), quick, profile)
+        return time.monotonic() - t0
+    except Exception:  # a failed warm-up only means that the first plan loads the kernels itself
+        return None
 
 
 @dataclass

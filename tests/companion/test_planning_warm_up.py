@@ -1,0 +1,33 @@
+"""The daemon warms the planner's compiled kernels at start-up; a warm-up never fails the daemon."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from companion import planning
+from companion.config import PlannerSettings
+from mission.roommap import load_map, parse_map
+from mission.safety import NORMAL
+
+ROOMS = Path(__file__).resolve().parents[2] / "config" / "rooms"
+
+
+def test_warm_up_plans_dock_to_a_place_with_a_tiny_budget():
+    took = planning.warm_up(load_map(ROOMS / "apartment.yaml"), PlannerSettings(), NORMAL)
+    assert took is not None and 0.0 < took < 30.0
+
+
+def test_warm_up_of_a_map_with_nowhere_to_go_does_nothing():
+    lonely = parse_map({"name": "lonely", "room": {"size": [4.0, 4.0, 2.5]}, "places": {"dock": [1.0, 1.0, 1.0]}},
+                       "lonely.yaml")
+    assert planning.warm_up(lonely, PlannerSettings(), NORMAL) is None
+
+
+def test_a_failing_warm_up_is_swallowed(monkeypatch: pytest.MonkeyPatch):
+    def refuse(*_args: object, **_kwargs: object) -> None:
+        raise planning.PlanningError("no feasible path")
+
+    monkeypatch.setattr(planning, "plan_leg", refuse)
+    assert planning.warm_up(load_map(ROOMS / "apartment.yaml"), PlannerSettings(), NORMAL) is None
