@@ -2,10 +2,16 @@
 
 Profiling showed the numpy cost at about 6 ms per population of 50 paths on paper-35 (the gathers of the
 broad phase dominate), which would put the seed's budget of 55,000 evaluations at 6-7 s. :func:`path_costs`
-walks each path segment by segment: the branch-free sample arithmetic runs in vectorised loops, the
-obstacles are visited only for the sample's broad-phase cell, nothing is allocated per path, and a path
-whose cost is certainly above a given limit is abandoned early (an optimiser that only needs to know
-"better than X or not" passes X). ``tests/mission/test_cost.py`` checks it against the numpy reference.
+takes each path in three passes: the positions of its samples (branch-free loops that vectorise) and its
+dynamic excess at Gauss-Legendre nodes; the length; the clearance of every sample against the obstacles of
+its broad-phase cell, last because it is the dearest. Nothing is allocated per path, and a path whose cost is
+certainly above a given limit is given up between passes (an optimiser that only needs to know "better than
+X or not" passes X). ``tests/mission/test_cost.py`` checks it against the numpy reference.
+
+The obstacle-distance loop is written twice on purpose: in :func:`_obstacle_distance` (for the point queries
+of the route search and :func:`margins`) and inlined in :func:`path_costs`, where a call per sample, even
+inlined by numba, measured 2x slower for the whole kernel. A change to the distance maths goes into both;
+the tests compare both with the numpy reference.
 """
 
 from __future__ import annotations
