@@ -7,6 +7,7 @@ is part of the per-iteration overhead budget (a few microseconds).
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from .base import Bounds, CountingObjective, FloatArray, IterationCallback, Objective, OptimResult
 
@@ -77,10 +78,24 @@ def check_positive(**values: int) -> None:
             raise ValueError(f"{key} must be a positive integer (got {value!r})")
 
 
-def merge_best(pop: FloatArray, cost: FloatArray, new: FloatArray, new_cost: FloatArray,
-               keep: int) -> tuple[FloatArray, FloatArray]:
-    """The ``keep`` best rows of ``pop`` and ``new`` together, sorted by cost (stable: old rows win ties)."""
-    allx = np.concatenate((pop, new))
-    allc = np.concatenate((cost, new_cost))
-    order = np.argsort(allc, kind="stable")[:keep]
-    return allx[order], allc[order]
+@njit(cache=True, nogil=True)
+def merge_best(memory, cost, new, new_cost):  # pragma: no cover - compiled
+    """The ``len(memory)`` best rows of ``memory`` (sorted by cost) and ``new`` together, sorted by cost; on
+    equal costs old rows come first, then new rows in their order (a stable sort of the two concatenated).
+    Compiled: HS and ACO_R call it every iteration."""
+    keep = memory.shape[0]
+    order = np.argsort(new_cost, kind="mergesort")
+    out = np.empty_like(memory)
+    out_cost = np.empty(keep)
+    i = 0
+    j = 0
+    for k in range(keep):
+        if j >= order.shape[0] or (i < keep and cost[i] <= new_cost[order[j]]):
+            out[k] = memory[i]
+            out_cost[k] = cost[i]
+            i += 1
+        else:
+            out[k] = new[order[j]]
+            out_cost[k] = new_cost[order[j]]
+            j += 1
+    return out, out_cost

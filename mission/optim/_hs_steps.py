@@ -7,7 +7,6 @@ small numpy calls per iteration that cost as much as evaluating the batch.
 
 from __future__ import annotations
 
-import numpy as np
 from numba import njit
 
 
@@ -25,25 +24,3 @@ def improvise(memory, pick, u, fresh_draws, pitch_draws, hmcr, p_pitch, bw, lb, 
             shift = 1.0 if u[b, d] < p_pitch else 0.0
             x = x + shift * bw[d] * (2.0 * pitch_draws[b, d] - 1.0)
             out[b, d] = max(min(x, ub[d]), lb[d])
-
-
-@njit(cache=True, nogil=True)
-def merge_best(memory, cost, new, new_cost):
-    """The ``len(memory)`` best of memory (sorted by cost) and ``new`` together, sorted; on equal costs old
-    rows come first, then new rows in their order (as a stable sort of the two concatenated)."""
-    hms = memory.shape[0]
-    order = np.argsort(new_cost, kind="mergesort")
-    out = np.empty_like(memory)
-    out_cost = np.empty(hms)
-    i = 0
-    j = 0
-    for k in range(hms):
-        if j >= order.shape[0] or (i < hms and cost[i] <= new_cost[order[j]]):
-            out[k] = memory[i]
-            out_cost[k] = cost[i]
-            i += 1
-        else:
-            out[k] = new[order[j]]
-            out_cost[k] = new_cost[order[j]]
-            j += 1
-    return out, out_cost

@@ -58,7 +58,7 @@ def sea_to_front(pop, cost, nsr):
 @njit(cache=True, nogil=True)
 def settle_streams(pop, cost, new_cost, starts, counts, nsr):
     """Store the streams' new costs; each group's best stream (first on ties) swaps with its guide if
-    better; then the best of sea and rivers becomes the sea. Returns whether anything swapped."""
+    better; then the best of sea and rivers becomes the sea."""
     n_stream = new_cost.shape[0]
     for s in range(n_stream):
         cost[nsr + s] = new_cost[s]
@@ -75,7 +75,6 @@ def settle_streams(pop, cost, new_cost, starts, counts, nsr):
             swapped = True
     if swapped:
         sea_to_front(pop, cost, nsr)
-    return swapped
 
 
 @njit(cache=True, nogil=True)

@@ -76,7 +76,7 @@ class ACOR(Named):
             new = archive[pick] + sigma * rng.standard_normal((m, dim))
             np.minimum(new, ub, out=new)
             np.maximum(new, lb, out=new)
-            archive, cost = merge_best(archive, cost, new, fobj(new), k)
+            archive, cost = merge_best(archive, cost, new, fobj(new))
             if run.end_iteration():
                 break
         return run.result(self.name)

@@ -20,8 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._common import Named, Run, check_initial, check_positive
-from ._hs_steps import improvise, merge_best
+from ._common import Named, Run, check_initial, check_positive, merge_best
+from ._hs_steps import improvise
 from .base import Bounds, FloatArray, IterationCallback, Objective, OptimResult, initial_population
 
 
