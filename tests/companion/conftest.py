@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import fcntl
-import socket
 import textwrap
 import time
 from dataclasses import replace
@@ -12,6 +11,7 @@ from pathlib import Path
 import pytest
 
 from companion.config import Config, parse_config
+from companion.demo import port_free
 
 SMALL_ROOM = textwrap.dedent("""
     name: small
@@ -55,13 +55,7 @@ _INSTANCES = (25, 26, 27, 28, 29)
 
 
 def _ports_free(n: int) -> bool:
-    for port in (14540 + n, 14550 + n, 14580 + n, 18570 + n):
-        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-            try:
-                s.bind(("127.0.0.1", port))
-            except OSError:
-                return False
-    return True
+    return all(port_free(port) for port in (14540 + n, 14550 + n, 14580 + n, 18570 + n))
 
 
 @pytest.fixture

@@ -112,3 +112,13 @@ class PipeClient:
 
     def texts(self) -> list[str]:
         return [m.text for m in self.of_type("STATUSTEXT")]
+
+    def position_setpoints(self, target: list[float], type_mask: int = 2496) -> Callable[[], None]:
+        """For ``run(every=...)``: send SET_POSITION_TARGET_LOCAL_NED to ``target`` (NED, metres; a list the
+        test may change in place), velocity and acceleration fields zero, with ``type_mask``."""
+
+        def send() -> None:
+            self.send(mavlink.MAVLink_set_position_target_local_ned_message(
+                0, 1, 1, 1, type_mask, *target, 0.0, 0.0, 0.0, 0, 0, 0, 0.0, 0.0))
+
+        return send

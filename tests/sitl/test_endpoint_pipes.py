@@ -118,9 +118,7 @@ def test_pymavlink_style_offboard_flight_through_pipes() -> None:
     fly_to_hover(c)
     target = [2.0, 2.0, -1.0]
 
-    def stream() -> None:
-        c.send(mavlink.MAVLink_set_position_target_local_ned_message(
-            0, 1, 1, 1, 2496, *target, 0.0, 0.0, 0.0, 0, 0, 0, 0.0, 0.0))
+    stream = c.position_setpoints(target)
 
     c.run(1.2, every=stream)
     c.command(176, 1, 6, 0)
@@ -148,9 +146,7 @@ def test_collision_is_announced() -> None:
     fly_to_hover(c)
     target = [2.0, 2.0, -1.0]
 
-    def stream() -> None:
-        c.send(mavlink.MAVLink_set_position_target_local_ned_message(
-            0, 1, 1, 1, 2496, *target, 0.0, 0.0, 0.0, 0, 0, 0, 0.0, 0.0))
+    stream = c.position_setpoints(target)
 
     c.run(1.2, every=stream)
     c.command(176, 1, 6, 0)

@@ -169,9 +169,7 @@ def test_map_error_collides_where_the_map_is_free() -> None:
     hover(c)
     target = [target_room[1], target_room[0], -1.0]
 
-    def stream() -> None:
-        c.send(mavlink.MAVLink_set_position_target_local_ned_message(
-            0, 1, 1, 1, 2552, *target, 0, 0, 0, 0, 0, 0, 0.0, 0.0))
+    stream = c.position_setpoints(target, type_mask=2552)
 
     c.run(1.2, every=stream)
     c.command(176, 1, 6, 0)
