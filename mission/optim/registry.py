@@ -39,6 +39,9 @@ ALGORITHMS = ("wca-hs", "wca", "hs", "fa", "cs", "ga", "de", "aco", "abc")
 SEED_WCA_ITERATIONS = 1000
 SEED_HS_ITERATIONS = 100
 SEED_POPULATION = 50
+# every optimiser but the two-phase WCA-HS, by name: constructed from population and iterations alone
+_SINGLE_PHASE: dict[str, type] = {"wca": WCA, "hs": HS, "fa": FA, "cs": CS, "ga": GA, "de": DE, "aco": ACOR,
+                                  "abc": ABC}
 
 
 def _check_name(name: str) -> str:
@@ -83,21 +86,7 @@ def make_optimizer(name: str, *, population: int = SEED_POPULATION, iterations: 
     check_positive(iterations=iters)
     if key == "wca-hs":
         return WCAHS(population=population, iterations=iters, hs_iterations=hs_iterations)
-    if key == "wca":
-        return WCA(population=population, iterations=iters)
-    if key == "hs":
-        return HS(population=population, iterations=iters)
-    if key == "fa":
-        return FA(population=population, iterations=iters)
-    if key == "cs":
-        return CS(population=population, iterations=iters)
-    if key == "ga":
-        return GA(population=population, iterations=iters)
-    if key == "de":
-        return DE(population=population, iterations=iters)
-    if key == "aco":
-        return ACOR(population=population, iterations=iters)
-    return ABC(population=population, iterations=iters)
+    return _SINGLE_PHASE[key](population=population, iterations=iters)
 
 
 def default_budget_evaluations(name: str, population: int = SEED_POPULATION, iterations: int | None = None,
