@@ -1,5 +1,6 @@
 """Cost of one PathCost evaluation on paper-35 (K=5): a single vector per call (what mealpy's wrapper pays)
-versus a population of 50 per call (what our optimisers pay), on near-optimal paths (a short WCA-HS run's
+versus a population of 50 per call (what our optimisers pay), and the plain-numpy reference of the same cost,
+on near-optimal paths (a short WCA-HS run's
 best + N(0, 5 cm) jitter); then, on the very calls of one full-budget WCA-HS run (recorded, then replayed),
 full evaluation against bounded evaluation (``PathCost.bounded``: the candidates WCA's streams, HS's new
 harmonies are compared with one known cost; rows certainly above it are given up), and how many are given up.
@@ -40,7 +41,8 @@ wp = make_optimizer("wca-hs", iterations=300).minimize(cost, cost.bounds, rng).b
 X = cost.bounds.clip(wp.reshape(1, -1) + rng.normal(0, 0.05, (50, 15)))
 cost(X)
 for label, fn, n in (("population of 50 per call", lambda: cost(X), 400),
-                     ("one vector per call", lambda: [cost(x.reshape(1, -1)) for x in X], 400)):
+                     ("one vector per call", lambda: [cost(x.reshape(1, -1)) for x in X], 400),
+                     ("numpy reference (PathCost.terms_numpy), population of 50", lambda: cost.terms_numpy(X), 10)):
     best = np.inf
     for _ in range(5):
         t0 = time.perf_counter()
