@@ -47,10 +47,11 @@ def with_(cfg: Config, section: str, **values: object) -> Config:
 
 
 # SITL instances for these tests. Instance N uses UDP 14540+N and 14550+N (targets), 14580+N and 18570+N
-# (binds). The SITL tests use instances 1..14 and the operator tests 52..59; instance N's ground-station
-# port 14550+N is instance N+10's API port, so 20..24 would receive the SITL tests' GCS streams and
-# 30..36/40..46 overlap their binds. 25..29 overlap nothing; each xdist worker runs its tests serially
-# and takes one of them.
+# (binds), so instance N's streams land on instance N+10's API port (14550+N), N-30's API bind (14550+N)
+# and N-40's API bind (14540+N). The SITL tests use instances 1..14 and the operator tests 72..79; 25..29
+# collide with neither (the operator tests once used 52..59: instance 56's ground-station stream went
+# into 14606, where the SITL of instance 26 listens for its companion). Each xdist worker runs its tests
+# serially and takes one of these.
 _INSTANCES = (25, 26, 27, 28, 29)
 
 

@@ -29,11 +29,11 @@ def python_child(code: str, wait_ready: bool = False) -> demo.Child:
 
 def test_free_instance_skips_busy_ports():
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as busy:
-        busy.bind(("127.0.0.1", 14580 + 58))
-        assert not demo.port_free(14580 + 58)
-        assert demo.free_instance(range(58, 60)) == 59
-        with pytest.raises(demo.DemoError, match="no free SITL instance in 58..58"):
-            demo.free_instance(range(58, 59))
+        busy.bind(("127.0.0.1", 14580 + 78))
+        assert not demo.port_free(14580 + 78)
+        assert demo.free_instance(range(78, 80)) == 79
+        with pytest.raises(demo.DemoError, match="no free SITL instance in 78..78"):
+            demo.free_instance(range(78, 79))
 
 
 def test_demo_config_merges_sections(tmp_path):
@@ -78,14 +78,14 @@ def test_sitl_that_cannot_start_is_one_line(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("room: {size: [1, 2]}\n")
     with pytest.raises(demo.DemoError, match="the SITL exited with status"):
-        demo.start_sitl(bad, 57, tmp_path / "sitl.log", deadline_s=30)
+        demo.start_sitl(bad, 77, tmp_path / "sitl.log", deadline_s=30)
 
 
 @pytest.mark.sitl
 def test_sitl_starts_on_its_instance_and_stops_with_its_group(tmp_path):
-    sitl = demo.start_sitl(APARTMENT, 57, tmp_path / "sitl.log", deadline_s=30)
+    sitl = demo.start_sitl(APARTMENT, 77, tmp_path / "sitl.log", deadline_s=30)
     try:
-        assert sitl.alive() and not demo.port_free(14580 + 57)
+        assert sitl.alive() and not demo.port_free(14580 + 77)
     finally:
         sitl.stop()
     assert not sitl.alive()

@@ -41,7 +41,7 @@ def finish(proc: subprocess.Popen[str], timeout_s: float) -> str:
 
 
 def test_short_demo_flies_reports_and_cleans_up(tmp_path):
-    instance = 52
+    instance = 72
     out = finish(run_demo(tmp_path, instance), 240)
     assert "demo: result completed (exit 0)" in out, out[-3000:]
     flights = [p for p in (tmp_path / "logs").iterdir() if p.is_dir()]
@@ -69,7 +69,7 @@ def test_short_demo_flies_reports_and_cleans_up(tmp_path):
 
 
 def test_ctrl_c_lands_stops_the_flight_and_the_sitl(tmp_path):
-    instance = 53
+    instance = 73
     proc = run_demo(tmp_path, instance, "--to", "armchair")
     try:
         assert proc.stdout is not None
@@ -166,7 +166,7 @@ def demo_cmd(tmp_path: Path, instance: int, *extra: str) -> list[str]:
 
 def test_demo_on_a_terminal_flies_with_the_live_console(tmp_path):
     """`make demo` as a user sees it: a 100 x 30 pseudo-terminal, the console drawn from live data."""
-    term = Terminal(demo_cmd(tmp_path, 54, "--short"))
+    term = Terminal(demo_cmd(tmp_path, 74, "--short"))
     try:
         term.pump(lambda: "demo: result" in term.text, 240, "the end of the demo")
         assert term.proc.wait(timeout=30) == 0, term.text[-3000:]
@@ -178,11 +178,11 @@ def test_demo_on_a_terminal_flies_with_the_live_console(tmp_path):
                    "demo: result completed (exit 0)"):
         assert needle in text, needle
     assert text.count("LINK") > 10  # many frames were drawn
-    assert all(demo.port_free(p) for p in demo.ports(54)), "SITL left running"
+    assert all(demo.port_free(p) for p in demo.ports(74)), "SITL left running"
 
 
 def test_console_keys_hold_then_confirmed_land_on_the_live_daemon(tmp_path):
-    term = Terminal(demo_cmd(tmp_path, 56, "--to", "armchair"))
+    term = Terminal(demo_cmd(tmp_path, 76, "--to", "armchair"))
     try:
         term.pump(lambda: re.search(r"demo: control socket (\S+)", term.text) is not None, 60, "the socket")
         sock = re.search(r"demo: control socket (\S+)", term.text).group(1)  # type: ignore[union-attr]
@@ -205,7 +205,7 @@ def test_console_keys_hold_then_confirmed_land_on_the_live_daemon(tmp_path):
     finally:
         term.close()
     assert "land: accepted" in term.text and "Traceback" not in term.text
-    assert all(demo.port_free(p) for p in demo.ports(56)), "SITL left running"
+    assert all(demo.port_free(p) for p in demo.ports(76)), "SITL left running"
     flights = [p for p in (tmp_path / "logs").iterdir() if p.is_dir()]
     summary = json.loads((flights[0] / "summary.json").read_text())
     assert summary["result"] != "completed"
