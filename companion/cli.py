@@ -185,7 +185,7 @@ def _install_signals(stop: threading.Event) -> None:
     def handler(signum: int, _frame: Any) -> None:
         stop.set()
 
-    for sig in (signal.SIGINT, signal.SIGTERM):
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):  # SIGHUP: the terminal was closed
         signal.signal(sig, handler)
 
 

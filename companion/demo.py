@@ -3,8 +3,9 @@
 Starts the bundled SITL with the apartment map on a free instance, flies dock -> armchair -> dock with
 ``companion fly ... --console`` (the console only when stdout is a terminal), prints the flight summary,
 writes the report's plots and says where the logs and plots are. It stops everything it started, also
-on Ctrl-C: the first Ctrl-C asks the companion to stop (it lands the vehicle), a second one or a
-deadline kills it; the SITL runs in its own process group and is always killed at the end.
+on Ctrl-C, ``kill`` (SIGTERM) and a closed terminal (SIGHUP): the first such signal asks the companion to
+stop (it lands the vehicle), a second one or a deadline kills it; the SITL runs in its own process group and
+is always killed at the end.
 
 ``--short`` (for tests and quick looks): a lighter planner budget, a short hover and a nearby target.
 """
@@ -128,8 +129,19 @@ def start_sitl(map_path: Path, instance: int, log_path: Path, deadline_s: float 
     raise DemoError(f"the SITL did not report ready within {deadline_s:g} s (log {log_path})")
 
 
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+
+
+def say(text: str, *, err: bool = False) -> None:
+    """Print a demo line; a terminal that was closed (SIGHUP, EIO) must not stop the clean-up."""
+    try:
+        print(text, file=sys.stderr if err else sys.stdout, flush=True)
+    except (OSError, ValueError):
+        pass
+
+
 class Interrupts:
-    """Counts SIGINT/SIGTERM instead of raising KeyboardInterrupt at random places."""
+    """Counts SIGINT/SIGTERM/SIGHUP instead of dying (or raising KeyboardInterrupt) at random places."""
 
     def __init__(self) -> None:
         self.count = 0
@@ -139,7 +151,7 @@ class Interrupts:
         self.count += 1
 
     def __enter__(self) -> Interrupts:
-        for sig in (signal.SIGINT, signal.SIGTERM):
+        for sig in STOP_SIGNALS:
             self._saved[sig] = signal.signal(sig, self._handler)
         return self
 
@@ -159,14 +171,13 @@ def supervise(fly: Child, interrupts: Interrupts, timeout_s: float, land_grace_s
         if interrupts.count > forwarded:
             forwarded = interrupts.count
             if forwarded == 1:
-                print("\ndemo: stopping; the companion lands the vehicle (Ctrl-C again to kill it)",
-                      file=sys.stderr, flush=True)
+                say("\ndemo: stopping; the companion lands the vehicle (Ctrl-C again to kill it)", err=True)
                 fly.signal(signal.SIGINT)
                 kill_at = now + land_grace_s
             else:
                 kill_at = now
         if now > end and kill_at is None:
-            print(f"demo: the flight took longer than {timeout_s:g} s; stopping it", file=sys.stderr)
+            say(f"demo: the flight took longer than {timeout_s:g} s; stopping it", err=True)
             fly.signal(signal.SIGINT)
             kill_at = now + 10.0
         if kill_at is not None and now >= kill_at:
@@ -204,7 +215,7 @@ def run(args: argparse.Namespace) -> int:
             if args.logs:
                 overrides["logs"] = {"dir": str(Path(args.logs).resolve())}
             cfg = demo_config(config, overrides, work / "companion.yaml")
-            print(f"demo: starting the SITL (apartment map, instance {instance}) ...", flush=True)
+            say(f"demo: starting the SITL (apartment map, instance {instance}) ...")
             logs_root = Path(args.logs).resolve() if args.logs else ROOT / "logs"
             logs_root.mkdir(parents=True, exist_ok=True)
             sitl_log = logs_root / f"sitl-instance-{instance}.log"  # kept: it explains a failed start
@@ -216,10 +227,8 @@ def run(args: argparse.Namespace) -> int:
                    "--summary", str(summary_path)]
             if console:
                 cmd.append("--console")
-            print(f"demo: flying dock -> {place} -> dock" + (" (console: q detaches it)" if console else ""),
-                  flush=True)
-            print(f"demo: control socket {control_socket} (companion console --socket {control_socket})",
-                  flush=True)
+            say(f"demo: flying dock -> {place} -> dock" + (" (console: q detaches it)" if console else ""))
+            say(f"demo: control socket {control_socket} (companion console --socket {control_socket})")
             # Same process group as us: it owns the terminal for the console and gets Ctrl-C itself.
             fly = Child("companion fly", subprocess.Popen(cmd, cwd=ROOT), group=False)
             children.append(fly)
@@ -235,10 +244,10 @@ def _finish(code: int, summary_path: Path, sitl_log: Path, interrupted: bool) ->
         summary = json.loads(summary_path.read_text())
     except (OSError, json.JSONDecodeError):
         tail = sitl_log.read_text(errors="replace").strip().splitlines()[-3:]
-        print(f"demo: the flight wrote no summary (companion fly exit {code})"
-              + ("; interrupted" if interrupted else ""), file=sys.stderr)
+        say(f"demo: the flight wrote no summary (companion fly exit {code})"
+            + ("; interrupted" if interrupted else ""), err=True)
         for line in tail:
-            print(f"  sitl: {line}", file=sys.stderr)
+            say(f"  sitl: {line}", err=True)
         return code or 1
     log_dir = summary.get("log_dir")
     if log_dir:
@@ -246,12 +255,15 @@ def _finish(code: int, summary_path: Path, sitl_log: Path, interrupted: bool) ->
 
         log_dir = ROOT / log_dir  # relative to where `companion fly` ran (absolute stays absolute)
         plots = log_dir / "plots"
-        report.main([str(log_dir), "--out", str(plots)])
-        print(f"demo: logs in {log_dir}\ndemo: plots in {plots}")
-        print(f"demo: again with `companion report {log_dir}`")
+        try:
+            report.main([str(log_dir), "--out", str(plots)])
+        except OSError:  # the terminal is gone (SIGHUP): the plots are written, the table could not be
+            pass
+        say(f"demo: logs in {log_dir}\ndemo: plots in {plots}")
+        say(f"demo: again with `companion report {log_dir}`")
     else:
-        print(json.dumps(summary, indent=2))
-    print(f"demo: result {summary.get('result', '?')} (exit {code})")
+        say(json.dumps(summary, indent=2))
+    say(f"demo: result {summary.get('result', '?')} (exit {code})")
     return code
 
 
@@ -270,7 +282,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return run(args)
     except DemoError as exc:
-        print(f"demo: {exc}", file=sys.stderr)
+        say(f"demo: {exc}", err=True)
         return 2
 
 

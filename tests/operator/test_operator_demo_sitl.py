@@ -27,22 +27,50 @@ def run_demo(tmp_path: Path, instance: int, *extra: str) -> subprocess.Popen[str
                             start_new_session=True)
 
 
-def finish(proc: subprocess.Popen[str], timeout_s: float) -> str:
+def kill_sitl_of(instance: int) -> None:
+    """Last resort for a demo that had to be killed: its SITL runs in a session of its own."""
+    for entry in Path("/proc").iterdir():
+        try:
+            argv = (entry / "cmdline").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if b"sitl_sim" in argv and b"--instance" in argv and argv[argv.index(b"--instance") + 1] == b"%d" % instance:
+            try:
+                os.killpg(int(entry.name), signal.SIGKILL)
+            except (ProcessLookupError, PermissionError, ValueError):
+                pass
+
+
+def stop_demo(proc: subprocess.Popen, instance: int) -> None:  # type: ignore[type-arg]
+    """A failed test still stops what the demo started: SIGTERM lets the demo land and stop its SITL
+    (it grants the companion 60 s to land, then 5 s); SIGKILL if that fails, and a SITL left behind is killed."""
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGTERM)
+        try:
+            proc.wait(90)
+        except subprocess.TimeoutExpired:
+            pass
+    if proc.poll() is None:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait(10)
+    kill_sitl_of(instance)  # a demo that died (or was killed) may have left it
+
+
+def finish(proc: subprocess.Popen[str], timeout_s: float, instance: int) -> str:
     try:
         out, _ = proc.communicate(timeout=timeout_s)
     except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, signal.SIGKILL)
+        stop_demo(proc, instance)
         out, _ = proc.communicate()
         raise AssertionError(f"demo did not finish within {timeout_s:g} s:\n{out[-3000:]}") from None
     finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
+        stop_demo(proc, instance)
     return out
 
 
 def test_short_demo_flies_reports_and_cleans_up(tmp_path):
     instance = 72
-    out = finish(run_demo(tmp_path, instance), 240)
+    out = finish(run_demo(tmp_path, instance), 240, instance)
     assert "demo: result completed (exit 0)" in out, out[-3000:]
     flights = [p for p in (tmp_path / "logs").iterdir() if p.is_dir()]
     assert len(flights) == 1
@@ -68,8 +96,40 @@ def test_short_demo_flies_reports_and_cleans_up(tmp_path):
     assert horizontal == pytest.approx(summary["flown_length_m"], rel=0.15)
 
 
-def test_ctrl_c_lands_stops_the_flight_and_the_sitl(tmp_path):
-    instance = 73
+def wait_airborne(sock: str, proc: subprocess.Popen, deadline: float) -> None:  # type: ignore[type-arg]
+    """Until the daemon's mission state is a flight leg (the vehicle is in the air)."""
+
+    def airborne() -> bool:
+        try:
+            status = console.request(sock, {"cmd": "status"}, timeout_s=2.0)["status"]
+        except (console.ControlError, KeyError):
+            return False
+        return status["state"] in ("outbound", "hover", "return")
+
+    while not airborne():
+        assert time.monotonic() < deadline and proc.poll() is None, "never got airborne"
+        time.sleep(0.2)
+
+
+def assert_stopped_landed_and_clean(tmp_path: Path, out: str | None, returncode: int | None, instance: int) -> None:
+    """The interrupted demo said so (when its output can still be read), did not claim completion, landed
+    the vehicle, and left no SITL."""
+    if out is not None:
+        assert "demo: stopping" in out, out[-3000:]
+        assert "demo: result completed" not in out
+    assert returncode not in (None, 0)
+    assert all(demo.port_free(p) for p in demo.ports(instance)), "SITL left running"
+    flights = [p for p in (tmp_path / "logs").iterdir() if p.is_dir()]
+    assert len(flights) == 1
+    summary = json.loads((flights[0] / "summary.json").read_text())
+    assert summary["result"] != "completed"
+    landed = summary.get("landed_position_m")
+    assert landed is not None, f"the interrupted flight did not land: {summary}"
+    assert landed[2] < 0.2
+
+
+@pytest.mark.parametrize(("how", "instance"), [("ctrl-c", 73), ("kill", 75)])
+def test_ctrl_c_or_kill_lands_stops_the_flight_and_the_sitl(tmp_path, how, instance):
     proc = run_demo(tmp_path, instance, "--to", "armchair")
     try:
         assert proc.stdout is not None
@@ -82,37 +142,22 @@ def test_ctrl_c_lands_stops_the_flight_and_the_sitl(tmp_path):
             seen += line
         match = re.search(r"demo: control socket (\S+)", seen)
         assert match, seen
-        sock = match.group(1)
-
-        def airborne() -> bool:
-            try:
-                status = console.request(sock, {"cmd": "status"}, timeout_s=2.0)["status"]
-            except (console.ControlError, KeyError):
-                return False
-            return status["state"] in ("outbound", "hover", "return")
-
-        while not airborne():
-            assert time.monotonic() < deadline and proc.poll() is None, "never got airborne"
-            time.sleep(0.2)
-        os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C does to the terminal's foreground group
-        out = seen + finish(proc, 120)
+        wait_airborne(match.group(1), proc, time.monotonic() + 180)
+        if how == "ctrl-c":
+            os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C does to the terminal's foreground group
+        else:
+            proc.send_signal(signal.SIGTERM)  # `kill PID` of the demo alone
+        out = seen + finish(proc, 120, instance)
     finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-    assert "demo: stopping" in out, out[-3000:]
-    assert proc.returncode != 0 and "demo: result completed" not in out
-    assert all(demo.port_free(p) for p in demo.ports(instance)), "SITL left running"
-    flights = [p for p in (tmp_path / "logs").iterdir() if p.is_dir()]
-    assert len(flights) == 1
-    summary = json.loads((flights[0] / "summary.json").read_text())
-    assert summary["result"] != "completed"
-    assert summary.get("landed_position_m") is None or summary["landed_position_m"][2] < 0.2
+        stop_demo(proc, instance)
+    assert_stopped_landed_and_clean(tmp_path, out, proc.returncode, instance)
 
 
 class Terminal:
     """A 100 x 30 pseudo-terminal running one command in its own session; output kept as plain text."""
 
-    def __init__(self, cmd: list[str]):
+    def __init__(self, cmd: list[str], instance: int):
+        self.instance = instance
         import fcntl
         import pty
         import struct
@@ -153,9 +198,7 @@ class Terminal:
         os.write(self.master, keys)
 
     def close(self) -> None:
-        if self.proc.poll() is None:
-            os.killpg(self.proc.pid, signal.SIGKILL)
-            self.proc.wait(5)
+        stop_demo(self.proc, self.instance)
         os.close(self.master)
 
 
@@ -166,7 +209,7 @@ def demo_cmd(tmp_path: Path, instance: int, *extra: str) -> list[str]:
 
 def test_demo_on_a_terminal_flies_with_the_live_console(tmp_path):
     """`make demo` as a user sees it: a 100 x 30 pseudo-terminal, the console drawn from live data."""
-    term = Terminal(demo_cmd(tmp_path, 74, "--short"))
+    term = Terminal(demo_cmd(tmp_path, 74, "--short"), 74)
     try:
         term.pump(lambda: "demo: result" in term.text, 240, "the end of the demo")
         assert term.proc.wait(timeout=30) == 0, term.text[-3000:]
@@ -182,7 +225,7 @@ def test_demo_on_a_terminal_flies_with_the_live_console(tmp_path):
 
 
 def test_console_keys_hold_then_confirmed_land_on_the_live_daemon(tmp_path):
-    term = Terminal(demo_cmd(tmp_path, 76, "--to", "armchair"))
+    term = Terminal(demo_cmd(tmp_path, 76, "--to", "armchair"), 76)
     try:
         term.pump(lambda: re.search(r"demo: control socket (\S+)", term.text) is not None, 60, "the socket")
         sock = re.search(r"demo: control socket (\S+)", term.text).group(1)  # type: ignore[union-attr]
@@ -211,3 +254,20 @@ def test_console_keys_hold_then_confirmed_land_on_the_live_daemon(tmp_path):
     assert summary["result"] != "completed"
     landed = summary.get("landed_position_m")
     assert landed is not None and landed[2] < 0.2
+
+
+def test_closing_the_terminal_lands_stops_the_flight_and_the_sitl(tmp_path):
+    """Regression: closing the terminal during `make demo` once left the SITL holding instance 0's ports."""
+    instance = 71
+    term = Terminal(demo_cmd(tmp_path, instance, "--to", "armchair", "--no-console"), instance)
+    try:
+        term.pump(lambda: re.search(r"demo: control socket (\S+)", term.text) is not None, 60, "the socket")
+        sock = re.search(r"demo: control socket (\S+)", term.text).group(1)  # type: ignore[union-attr]
+        wait_airborne(sock, term.proc, time.monotonic() + 180)
+        os.close(term.master)  # the terminal window goes away: writes now fail with EIO
+        term.master = os.open(os.devnull, os.O_RDONLY)  # so close() has something to close
+        os.killpg(term.proc.pid, signal.SIGHUP)  # what the kernel sends the terminal's foreground group
+        returncode = term.proc.wait(timeout=120)
+    finally:
+        term.close()
+    assert_stopped_landed_and_clean(tmp_path, None, returncode, instance)
