@@ -31,7 +31,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from mission.roommap import load_map  # noqa: E402
 from sitl_sim.physics.dynamics import make_step  # noqa: E402
-from sitl_sim.physics.params import QuadrotorParams  # noqa: E402
+from sitl_sim.physics.params import default_params  # noqa: E402
 from sitl_sim.physics.vehicle import QuadrotorVehicle  # noqa: E402
 from sitl_sim.types import Setpoint  # noqa: E402
 
@@ -69,7 +69,7 @@ def ours(seconds: float, with_map: bool) -> Callable[[], None]:
 
 
 def ours_dynamics(seconds: float) -> Callable[[], None]:
-    p = QuadrotorParams()
+    p = default_params()
     step = make_step(p)
     w = p.hover_rotor_speed_rad_s
     volts = (p.steady_voltage_v(w),) * 4

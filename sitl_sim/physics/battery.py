@@ -1,6 +1,6 @@
 """LiPo battery: open-circuit voltage vs state of charge, internal-resistance sag, coulomb counting.
 
-The pack feeds a constant power ``P`` (motors' electrical power plus avionics). Terminal voltage and
+The pack feeds a constant power ``P`` (the motors' power through the ESCs plus the avionics). Terminal voltage and
 current then satisfy ``V = OCV(soc) - sag - R I`` and ``I = P / V``, i.e.
 ``V = (E + sqrt(E^2 - 4 R P)) / 2`` with ``E = OCV - sag`` (the pack's maximum power ``E^2 / 4R`` caps P).
 """
@@ -64,9 +64,8 @@ class Battery:
         return self._ocv_cache_v
 
     def step(self, load_power_w: float, dt_s: float) -> float:
-        """Draw ``load_power_w`` (motors, W) plus the avionics for ``dt_s``; return the terminal voltage."""
-        p = load_power_w + self.params.avionics_power_w
-        v, i = terminal_voltage_v(self.open_circuit_v() - self.sag_v, p,
+        """Draw ``load_power_w`` (W, the whole load) for ``dt_s``; return the terminal voltage."""
+        v, i = terminal_voltage_v(self.open_circuit_v() - self.sag_v, load_power_w,
                                   self.params.internal_resistance_ohm)
         self.voltage_v = v
         self.current_a = i

@@ -1,12 +1,9 @@
-"""Physical parameters of the simulated quadrotor (SI units).
+"""Physical parameters of the simulated quadrotor (SI units), built from the one vehicle model.
 
-Airframe values are the seed paper's Table 1 (Mokhtari & Benallegue quadrotor model). The paper does not
-give the DC-motor constants of its rotor model, so :class:`MotorParams` documents the values chosen here:
-a small geared DC motor (Km = Ke = 0.0052, gear ratio Kr = 6.35, R = 0.6 ohm) on an 11.1 V 3S pack. Table 1's
-large lift coefficient means slow rotors (hover at 200 rad/s), which is why a gear reduction fits: the
-vehicle hovers at about 6.8 V (62 % of nominal voltage) and has a thrust-to-weight ratio of about 2.5 at
-11.1 V (3.2 on a full 12.6 V pack). With direct drive (Kr = 1) and Km in 0.005-0.01 the same airframe
-would hover at about 3 V with a thrust-to-weight ratio near 7.
+Every number comes from :class:`mission.vehicle.Vehicle` (``config/vehicle.yaml``, derivation in
+docs/vehicle-model.md): :meth:`QuadrotorParams.from_vehicle`; :func:`default_params` is the project's own
+vehicle. Only two values are the SITL's own, not the vehicle's: the ESC speed loop (a closed-loop rotor
+time constant, ``speed_loop_time_constant_s``) and the collision geometry.
 
 Frame and numbering ('+' configuration, body frame FLU: x forward, y left, z up):
 
@@ -19,89 +16,118 @@ rotor  arm         spin (seen from up)  yaw reaction torque on the body
 4      left  +y    counter-clockwise    -d w4^2
 ====== ========== =================== ==========================================
 
-so that, as in the seed, roll torque = l b (w4^2 - w2^2), pitch torque = l b (w3^2 - w1^2), yaw torque =
+so that roll torque = l b (w4^2 - w2^2), pitch torque = l b (w3^2 - w1^2), yaw torque =
 d (w1^2 - w2^2 + w3^2 - w4^2) and Omega_r = w1 - w2 + w3 - w4.
 """
 
 from __future__ import annotations
 
+import functools
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
-GRAVITY_M_S2 = 9.81
+from mission.vehicle import GRAVITY_M_S2, Vehicle, default_vehicle
+
+SPEED_LOOP_TIME_CONSTANT_S = 0.006  # the ESC's closed-loop rotor time constant
 
 
 @dataclass(frozen=True)
 class MotorParams:
-    """DC motor + ESC of one rotor: ``Jr w' = Kr Km (V - Kr Ke w) / R - Cs - d w^2``.
+    """Brushless motor + ESC of one rotor, direct drive: ``Jr w' = Kt (V - Ke w) / R - Cs - d w^2``.
 
-    Chosen values (not in the seed): winding resistance ``resistance_ohm`` 0.6 ohm, torque constant
-    ``km_n_m_a`` = back-EMF constant ``ke_v_s_rad`` = 0.0052 (motor side), gear ratio ``kr`` = 6.35 (so
-    Kr Km = 0.033 at the rotor, about 290 rotor rpm per volt), dry friction ``cs_n_m`` 1e-4 N m at the
-    rotor. Rotor time constant about 15 ms open loop, 6 ms with the ESC speed loop:
-    ``speed_feedback_v_s_rad`` is that loop's proportional gain, added on top of the inverse steady-state
-    model (volts per rad/s of speed error).
+    ``friction_torque_n_m`` (Cs) is the no-load current times Kt. ``speed_feedback_v_s_rad`` is the ESC
+    speed loop's proportional gain on top of the inverse steady-state model (volts per rad/s of error),
+    ``esc_efficiency`` the share of the pack power that reaches the motor.
     """
 
-    resistance_ohm: float = 0.6
-    km_n_m_a: float = 0.0052
-    ke_v_s_rad: float = 0.0052
-    kr: float = 6.35
-    cs_n_m: float = 1.0e-4
-    speed_feedback_v_s_rad: float = 0.05
-    idle_voltage_v: float = 1.5  # armed on the ground with nothing to do: rotors spin slowly
+    resistance_ohm: float
+    kt_n_m_a: float
+    ke_v_s_rad: float
+    friction_torque_n_m: float
+    esc_efficiency: float
+    max_current_a: float  # the ESC's current limit
+    speed_feedback_v_s_rad: float
+    idle_voltage_v: float  # armed on the ground with nothing to do: rotors spin slowly
 
 
 @dataclass(frozen=True)
 class BatteryParams:
     """LiPo pack: open-circuit voltage vs state of charge per cell, internal resistance, capacity."""
 
-    cells: int = 3
-    capacity_mah: float = 2200.0
-    internal_resistance_ohm: float = 0.05  # whole pack
-    # open-circuit cell voltage at the state-of-charge breakpoints (typical LiPo discharge curve)
-    soc_breakpoints: tuple[float, ...] = (0.0, 0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0)
-    cell_ocv_v: tuple[float, ...] = (3.27, 3.61, 3.69, 3.73, 3.77, 3.79, 3.82, 3.87, 3.92, 3.97, 4.08, 4.20)
+    cells: int
+    capacity_mah: float
+    internal_resistance_ohm: float  # whole pack
+    soc_breakpoints: tuple[float, ...]
+    cell_ocv_v: tuple[float, ...]
     initial_remaining: float = 1.0
-    avionics_power_w: float = 0.0  # constant non-motor load (flight controller, companion), if wanted
-    nominal_voltage_v: float = 11.1
+
+    @property
+    def full_voltage_v(self) -> float:
+        return self.cells * self.cell_ocv_v[-1]
 
 
 @dataclass(frozen=True)
 class QuadrotorParams:
-    """Airframe (seed Table 1), motors, battery and collision geometry."""
+    """Airframe, rotors, motors, battery (all from the vehicle model) and the collision geometry."""
 
-    mass_kg: float = 0.486
-    arm_length_m: float = 0.25  # "d" in Table 1
-    lift_coefficient_n_s2: float = 2.9842e-5  # "b": thrust = b w^2
-    drag_coefficient_n_m_s2: float = 3.2320e-7  # "d": rotor drag torque = d w^2
-    rotor_inertia_kg_m2: float = 2.8385e-5  # Jr
-    inertia_kg_m2: tuple[float, float, float] = (3.8278e-3, 3.8278e-3, 7.1345e-3)  # Ix, Iy, Iz
-    aero_friction_n_m_s: tuple[float, float, float] = (5.5670e-4, 5.5670e-4, 6.3540e-4)  # Kfax, Kfay, Kfaz
-    translational_drag_n_s_m: tuple[float, float, float] = (0.032, 0.032, 0.048)  # Kftx, Kfty, Kftz
+    mass_kg: float
+    arm_length_m: float
+    lift_coefficient_n_s2: float  # "b": thrust = b w^2
+    drag_coefficient_n_m_s2: float  # "d": rotor drag torque = d w^2
+    rotor_inertia_kg_m2: float  # Jr
+    inertia_kg_m2: tuple[float, float, float]  # Ix, Iy, Iz
+    aero_friction_n_m_s: tuple[float, float, float]  # Kfax, Kfay, Kfaz
+    translational_drag_n_s_m: tuple[float, float, float]  # Kftx, Kfty, Kftz
+    motor: MotorParams
+    battery: BatteryParams
+    avionics_power_w: float  # drawn from the pack whenever it is connected
     gravity_m_s2: float = GRAVITY_M_S2
     radius_m: float = 0.25  # collision sphere around the centre of mass (walls, ceiling, obstacles)
-    motor: MotorParams = field(default_factory=MotorParams)
-    battery: BatteryParams = field(default_factory=BatteryParams)
     hard_landing_speed_m_s: float = 1.0  # floor contact faster than this is recorded as a collision
+
+    @classmethod
+    def from_vehicle(cls, vehicle: Vehicle, initial_remaining: float = 1.0) -> QuadrotorParams:
+        """The SITL's parameters for ``vehicle``, the pack starting at ``initial_remaining`` (0..1)."""
+        if not 0.0 < initial_remaining <= 1.0:
+            raise ValueError(f"initial_remaining must be in (0, 1], got {initial_remaining}")
+        a, r, m, b = vehicle.airframe, vehicle.rotors, vehicle.motors, vehicle.battery
+        # open-loop rotor pole at hover (back-EMF and drag damping), the ESC loop adds the rest
+        w_h = vehicle.hover_rotor_speed_rad_s
+        open_loop_1_s = (m.kt_n_m_a * m.ke_v_s_rad / m.resistance_ohm
+                         + 2.0 * r.torque_coefficient_n_m_s2 * w_h) / r.inertia_kg_m2
+        b_v = m.kt_n_m_a / (r.inertia_kg_m2 * m.resistance_ohm)
+        feedback = max(1.0 / SPEED_LOOP_TIME_CONSTANT_S - open_loop_1_s, 0.0) / b_v
+        motor = MotorParams(resistance_ohm=m.resistance_ohm, kt_n_m_a=m.kt_n_m_a, ke_v_s_rad=m.ke_v_s_rad,
+                            friction_torque_n_m=m.friction_torque_n_m, esc_efficiency=m.esc_efficiency,
+                            max_current_a=m.max_current_a, speed_feedback_v_s_rad=feedback,
+                            idle_voltage_v=vehicle.idle_voltage_v)
+        battery = BatteryParams(cells=b.cells, capacity_mah=b.capacity_mah,
+                                internal_resistance_ohm=b.internal_resistance_ohm,
+                                soc_breakpoints=b.soc_breakpoints, cell_ocv_v=b.cell_ocv_v,
+                                initial_remaining=initial_remaining)
+        return cls(mass_kg=a.mass_kg, arm_length_m=a.arm_length_m,
+                   lift_coefficient_n_s2=r.thrust_coefficient_n_s2,
+                   drag_coefficient_n_m_s2=r.torque_coefficient_n_m_s2, rotor_inertia_kg_m2=r.inertia_kg_m2,
+                   inertia_kg_m2=a.inertia_kg_m2, aero_friction_n_m_s=a.rotational_drag_n_m_s,
+                   translational_drag_n_s_m=a.translational_drag_n_s_m, motor=motor, battery=battery,
+                   avionics_power_w=vehicle.avionics_power_w)
 
     # -- derived rotor-model coefficients: w' = b_v V - beta0 - beta1 w - beta2 w^2 -------------------
     @property
     def b_v(self) -> float:
-        """Input gain of the rotor model, rad/s^2 per volt: Kr Km / (Jr R)."""
-        m = self.motor
-        return m.kr * m.km_n_m_a / (self.rotor_inertia_kg_m2 * m.resistance_ohm)
+        """Input gain of the rotor model, rad/s^2 per volt: Kt / (Jr R)."""
+        return self.motor.kt_n_m_a / (self.rotor_inertia_kg_m2 * self.motor.resistance_ohm)
 
     @property
     def beta0(self) -> float:
         """Dry friction term Cs / Jr, rad/s^2."""
-        return self.motor.cs_n_m / self.rotor_inertia_kg_m2
+        return self.motor.friction_torque_n_m / self.rotor_inertia_kg_m2
 
     @property
     def beta1(self) -> float:
-        """Back-EMF damping Kr^2 Km Ke / (Jr R), 1/s."""
+        """Back-EMF damping Kt Ke / (Jr R), 1/s."""
         m = self.motor
-        return m.kr**2 * m.km_n_m_a * m.ke_v_s_rad / (self.rotor_inertia_kg_m2 * m.resistance_ohm)
+        return m.kt_n_m_a * m.ke_v_s_rad / (self.rotor_inertia_kg_m2 * m.resistance_ohm)
 
     @property
     def beta2(self) -> float:
@@ -128,3 +154,9 @@ class QuadrotorParams:
     def thrust_to_weight(self, voltage_v: float) -> float:
         w = self.steady_speed_rad_s(voltage_v)
         return 4.0 * self.lift_coefficient_n_s2 * w * w / (self.mass_kg * self.gravity_m_s2)
+
+
+@functools.cache
+def default_params() -> QuadrotorParams:
+    """The SITL parameters of the project's vehicle (config/vehicle.yaml), full pack."""
+    return QuadrotorParams.from_vehicle(default_vehicle())

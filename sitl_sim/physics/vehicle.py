@@ -15,6 +15,10 @@ Behaviour the MAVLink endpoint relies on:
   no speed, vertical thrust not above the weight.
   Landing: stream a downward velocity (e.g. ``velocity_m_s=(nan, nan, -0.5)`` with the horizontal position)
   or a position setpoint that descends below the surface, until ``landed``, then disarm.
+- The ESC limits each motor's current to ``max_current_a`` (the voltage across the winding to
+  ``R i_max``): a full-throttle step does not draw hundreds of amps from the pack.
+- ``electrical_power_w`` is the pack's load: the motors' ``V i`` through the ESCs (``esc_efficiency``)
+  while armed, plus the avionics always (the pack is connected).
 - ``motor_efficiency`` scales the voltage reaching each motor (a weak motor/ESC; the loops compensate
   while they have headroom); 0 is a failed motor whose ESC is open.
 """
@@ -33,7 +37,7 @@ from .battery import Battery
 from .collision import CollisionWorld
 from .controller import CascadedController, ControllerParams, yaw_of
 from .dynamics import make_step
-from .params import QuadrotorParams
+from .params import QuadrotorParams, default_params
 
 
 def _euler(qw: float, qx: float, qy: float, qz: float) -> tuple[float, float, float]:
@@ -57,7 +61,7 @@ class QuadrotorVehicle:
                  controller_params: ControllerParams | None = None):
         if not physics_hz >= 500.0:
             raise ValueError(f"physics_hz must be >= 500, got {physics_hz}")
-        self.params = params or QuadrotorParams()
+        self.params = params or default_params()
         self.room_map = room_map
         self.rng = rng if rng is not None else np.random.default_rng(0)
         self.physics_hz = float(physics_hz)
@@ -92,8 +96,11 @@ class QuadrotorVehicle:
         p = self.params
         self._weight_n = p.mass_kg * p.gravity_m_s2
         self._b = p.lift_coefficient_n_s2
-        self._ke_r = p.motor.kr * p.motor.ke_v_s_rad
+        self._ke = p.motor.ke_v_s_rad
         self._inv_r = 1.0 / p.motor.resistance_ohm
+        self._inv_esc = 1.0 / p.motor.esc_efficiency
+        self._avionics_w = p.avionics_power_w
+        self._ir_max = p.motor.resistance_ohm * p.motor.max_current_a
 
     # -- VehicleModel ---------------------------------------------------------------------------------
     @property
@@ -199,7 +206,9 @@ class QuadrotorVehicle:
         battery_step = self.battery.step
         set_vbatt = ctrl.set_battery_voltage
         update_outer, update_inner = ctrl.update_outer, ctrl.update_inner
-        ke_r, inv_r = self._ke_r, self._inv_r
+        ke_r, inv_r, inv_esc = self._ke, self._inv_r, self._inv_esc
+        avionics_w = self._avionics_w
+        ir = self._ir_max
         armed = self._armed
         zero4 = (0.0, 0.0, 0.0, 0.0)
         # the ESCs drive (and brake: disarmed means 0 V, i.e. active braking) every motor but a failed one
@@ -230,7 +239,17 @@ class QuadrotorVehicle:
                         update_outer(s, h_outer)
                     self._idle = False
                     update_inner(s, h, volts)
-                applied = (volts[0] * e1, volts[1] * e2, volts[2] * e3, volts[3] * e4)
+                # the ESC limits the motor current: |V - Ke w| <= R i_max
+                a1, a2, a3, a4 = volts[0] * e1, volts[1] * e2, volts[2] * e3, volts[3] * e4
+                bemf = ke_r * s[13]
+                a1 = bemf + ir if a1 > bemf + ir else (bemf - ir if a1 < bemf - ir else a1)
+                bemf = ke_r * s[14]
+                a2 = bemf + ir if a2 > bemf + ir else (bemf - ir if a2 < bemf - ir else a2)
+                bemf = ke_r * s[15]
+                a3 = bemf + ir if a3 > bemf + ir else (bemf - ir if a3 < bemf - ir else a3)
+                bemf = ke_r * s[16]
+                a4 = bemf + ir if a4 > bemf + ir else (bemf - ir if a4 < bemf - ir else a4)
+                applied = (a1, a2, a3, a4)
             x0, y0 = s[0], s[1]
             vx0, vy0, vz0 = s[3], s[4], s[5]
             s = integrate(s, applied, drive, wind, h)
@@ -248,7 +267,7 @@ class QuadrotorVehicle:
                 else:
                     self._time_s = count * h
                     self._contacts(s, h, x0, y0)
-            # electrical power: V i with i = (V - Kr Ke w) / R, no regeneration into the pack
+            # pack power: motor V i (i = (V - Ke w) / R, no regeneration) through the ESCs, plus avionics
             if armed:
                 v1, v2, v3, v4 = applied
                 i1 = (v1 - ke_r * s[13]) * inv_r
@@ -256,9 +275,9 @@ class QuadrotorVehicle:
                 i3 = (v3 - ke_r * s[15]) * inv_r
                 i4 = (v4 - ke_r * s[16]) * inv_r
                 power = ((v1 * i1 if i1 > 0.0 else 0.0) + (v2 * i2 if i2 > 0.0 else 0.0)
-                         + (v3 * i3 if i3 > 0.0 else 0.0) + (v4 * i4 if i4 > 0.0 else 0.0))
+                         + (v3 * i3 if i3 > 0.0 else 0.0) + (v4 * i4 if i4 > 0.0 else 0.0)) * inv_esc + avionics_w
             else:
-                power = 0.0
+                power = avionics_w
             energy_j += power * h
             count += 1
             nb += 1

@@ -70,14 +70,6 @@ def test_straight_line_duration_matches_trapezoid_profile():
     assert traj.duration_s == pytest.approx(10.0, rel=0.01)
 
 
-def test_hover_power_from_the_motor_model():
-    v = VehicleModel()
-    w = math.sqrt(v.mass_kg * GRAVITY_M_S2 / (4 * v.lift_coefficient_n_s2))
-    i = (v.cs_n_m + v.drag_coefficient_n_m_s2 * w * w) / (v.kr * v.km_n_m_a)
-    volts = v.resistance_ohm * i + v.kr * v.ke_v_s_rad * w
-    assert v.hover_power_w == pytest.approx(4 * volts * i, rel=1e-12)
-
-
 def test_energy_grows_with_distance_and_is_near_hover_power_times_duration():
     v = VehicleModel()
     short = time_path(np.array([[1, 1, 1.0], [3, 1, 1.0]]), 1.0, 1.0, 25)
@@ -85,18 +77,6 @@ def test_energy_grows_with_distance_and_is_near_hover_power_times_duration():
     e_short, e_long = flight_energy_j(short, v), flight_energy_j(long, v)
     assert e_long > e_short > 0
     assert e_long == pytest.approx(v.hover_power_w * long.duration_s, rel=0.05)
-
-
-def test_mission_vehicle_constants_match_the_sitl_physics():
-    from sitl_sim.physics.params import QuadrotorParams
-
-    q, v = QuadrotorParams(), VehicleModel()
-    assert (q.mass_kg, q.lift_coefficient_n_s2, q.drag_coefficient_n_m_s2) == (
-        v.mass_kg, v.lift_coefficient_n_s2, v.drag_coefficient_n_m_s2)
-    assert q.translational_drag_n_s_m == v.translational_drag_n_s_m
-    m = q.motor
-    assert (m.resistance_ohm, m.km_n_m_a, m.ke_v_s_rad, m.kr, m.cs_n_m) == (
-        v.resistance_ohm, v.km_n_m_a, v.ke_v_s_rad, v.kr, v.cs_n_m)
 
 
 @pytest.mark.parametrize("length_m", [0.0, 1e-4, 0.005, 0.02, 0.04])

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from sitl_sim.physics.controller import CascadedController, ControllerParams, quat_from_rotation
-from sitl_sim.physics.params import QuadrotorParams
+from sitl_sim.physics.params import default_params
 from sitl_sim.physics.vehicle import QuadrotorVehicle
 from sitl_sim.types import Setpoint
 
@@ -217,7 +217,8 @@ def test_takeoff_land_and_touchdown_detection():
     v.disarm()
     st = v.step(3.0)
     assert st.landed and not st.armed and np.all(st.rotor_speeds_rad_s < 5.0)
-    assert st.electrical_power_w == 0.0
+    # disarmed the motors draw nothing; the pack still feeds the avionics (flight controller, companion)
+    assert st.electrical_power_w == default_params().avionics_power_w
 
 
 def test_hold_setpoint_does_not_drift_when_repeated():
@@ -236,7 +237,7 @@ def test_nan_and_inf_components_are_not_controlled():
 
 
 def test_mixer_and_motor_loop_at_hover_give_the_steady_state_voltage():
-    params = QuadrotorParams()
+    params = default_params()
     c = CascadedController(params)
     c.set_battery_voltage(12.0)
     w = params.hover_rotor_speed_rad_s

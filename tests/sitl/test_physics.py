@@ -1,7 +1,7 @@
 """Physics validation of the pure SITL vehicle model (simulated time only, no sockets).
 
-Expected values are computed here from the seed's Table 1 and the documented motor constants, not taken
-from the model's own helper functions.
+Expected values are computed here from config/vehicle.yaml as written (read with plain YAML) and the
+documented model equations, not taken from the model's own helper functions.
 """
 
 from __future__ import annotations
@@ -10,18 +10,22 @@ import math
 
 import numpy as np
 import pytest
+import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as hst
 
 from mission.roommap import parse_map
+from mission.vehicle import DEFAULT_VEHICLE_FILE, default_vehicle
 from sitl_sim.physics.battery import Battery, open_circuit_voltage_v, terminal_voltage_v
 from sitl_sim.physics.dynamics import make_derivative
-from sitl_sim.physics.params import BatteryParams, QuadrotorParams
+from sitl_sim.physics.params import BatteryParams, default_params
 from sitl_sim.physics.vehicle import QuadrotorVehicle
 from sitl_sim.types import Setpoint
 
-P = QuadrotorParams()
-M, G, B = 0.486, 9.81, 2.9842e-5  # Table 1: mass, gravity, lift coefficient
+P = default_params()
+RAW = yaml.safe_load(DEFAULT_VEHICLE_FILE.read_text())  # config/vehicle.yaml as written
+M, G, B = RAW["airframe"]["mass_kg"], 9.81, RAW["rotors"]["thrust_coefficient_n_s2"]
+DQ = P.drag_coefficient_n_m_s2  # derived from the figure of merit (tests/mission/test_vehicle.py)
 
 
 def hovering(z: float = 1.0, **kwargs) -> QuadrotorVehicle:
@@ -38,12 +42,19 @@ def room(obstacles: list[dict] | None = None, size=(6.0, 5.0, 2.6)):
 
 # -- equations ------------------------------------------------------------------------------------------
 
-def test_table1_values_are_the_defaults():
-    assert (P.mass_kg, P.arm_length_m, P.lift_coefficient_n_s2) == (0.486, 0.25, 2.9842e-5)
-    assert (P.drag_coefficient_n_m_s2, P.rotor_inertia_kg_m2) == (3.2320e-7, 2.8385e-5)
-    assert P.inertia_kg_m2 == (3.8278e-3, 3.8278e-3, 7.1345e-3)
-    assert P.aero_friction_n_m_s == (5.5670e-4, 5.5670e-4, 6.3540e-4)
-    assert P.translational_drag_n_s_m == (0.032, 0.032, 0.048)
+def test_the_vehicle_file_values_are_the_defaults():
+    a, r, m, b = RAW["airframe"], RAW["rotors"], RAW["motors"], RAW["battery"]
+    assert (P.mass_kg, P.arm_length_m, P.lift_coefficient_n_s2) == (a["mass_kg"], a["arm_length_m"], B)
+    assert P.rotor_inertia_kg_m2 == r["inertia_kg_m2"]
+    assert P.inertia_kg_m2 == tuple(a["inertia_kg_m2"])
+    assert P.aero_friction_n_m_s == tuple(a["rotational_drag_n_m_s"])
+    assert P.translational_drag_n_s_m == tuple(a["translational_drag_n_s_m"])
+    assert P.motor.ke_v_s_rad == pytest.approx(60.0 / (2.0 * math.pi * m["kv_rpm_per_v"]), rel=1e-12)
+    assert P.motor.friction_torque_n_m == pytest.approx(P.motor.kt_n_m_a * m["no_load_current_a"], rel=1e-12)
+    assert (P.motor.resistance_ohm, P.motor.esc_efficiency) == (m["resistance_ohm"], m["esc_efficiency"])
+    assert (P.battery.cells, P.battery.capacity_mah) == (b["cells"], b["capacity_mah"])
+    assert P.battery.cell_ocv_v == tuple(v for _, v in b["voltage_curve"])
+    assert P.avionics_power_w == RAW["avionics"]["power_w"]
 
 
 def test_derivative_matches_the_model_equations():
@@ -53,24 +64,25 @@ def test_derivative_matches_the_model_equations():
     s = [0, 0, 1, 0.5, -0.2, 0.1, 1, 0, 0, 0, *rates, *w]
     volts = (7.0, 6.5, 6.9, 7.2)
     d = f(s, volts, (1, 1, 1, 1), (1.0, 0.0, 0.0))
-    arm, dq, jr = 0.25, 3.2320e-7, 2.8385e-5
-    ix, iy, iz = 3.8278e-3, 3.8278e-3, 7.1345e-3
+    arm, dq, jr = RAW["airframe"]["arm_length_m"], DQ, RAW["rotors"]["inertia_kg_m2"]
+    ix, iy, iz = RAW["airframe"]["inertia_kg_m2"]
+    (ktx, _, ktz), (fax, _, faz) = RAW["airframe"]["translational_drag_n_s_m"], RAW["airframe"]["rotational_drag_n_m_s"]
     p, q, r = rates
     om = w[0] - w[1] + w[2] - w[3]
     thrust = B * sum(x * x for x in w)
     assert d[0:3] == pytest.approx((0.5, -0.2, 0.1))
-    assert d[3] == pytest.approx(-0.032 * (0.5 - 1.0) / M)
-    assert d[5] == pytest.approx(thrust / M - 0.048 * 0.1 / M - G)
-    assert d[10] == pytest.approx(((iy - iz) * q * r - 5.5670e-4 * p + jr * q * om
+    assert d[3] == pytest.approx(-ktx * (0.5 - 1.0) / M)
+    assert d[5] == pytest.approx(thrust / M - ktz * 0.1 / M - G)
+    assert d[10] == pytest.approx(((iy - iz) * q * r - fax * p + jr * q * om
                                    + arm * B * (w[3] ** 2 - w[1] ** 2)) / ix)
-    assert d[11] == pytest.approx(((iz - ix) * p * r - 5.5670e-4 * q - jr * p * om
+    assert d[11] == pytest.approx(((iz - ix) * p * r - fax * q - jr * p * om
                                    + arm * B * (w[2] ** 2 - w[0] ** 2)) / iy)
-    assert d[12] == pytest.approx((-6.3540e-4 * r + dq * (w[0] ** 2 - w[1] ** 2 + w[2] ** 2 - w[3] ** 2)) / iz)
-    # rotor: Jr w' = Kr Km (V - Kr Ke w) / R - Cs - d w^2
+    assert d[12] == pytest.approx((-faz * r + dq * (w[0] ** 2 - w[1] ** 2 + w[2] ** 2 - w[3] ** 2)) / iz)
+    # rotor (direct drive): Jr w' = Kt (V - Ke w) / R - Cs - d w^2
     m = P.motor
     for k in range(4):
-        torque = m.kr * m.km_n_m_a * (volts[k] - m.kr * m.ke_v_s_rad * w[k]) / m.resistance_ohm
-        assert d[13 + k] == pytest.approx((torque - m.cs_n_m - dq * w[k] ** 2) / jr)
+        torque = m.kt_n_m_a * (volts[k] - m.ke_v_s_rad * w[k]) / m.resistance_ohm
+        assert d[13 + k] == pytest.approx((torque - m.friction_torque_n_m - dq * w[k] ** 2) / jr)
 
 
 def test_motor_constants_give_a_sensible_hover_voltage_and_thrust_to_weight():
@@ -101,7 +113,7 @@ def test_free_fall_matches_g():
         zs.append(st.position_m[2])
     t, z = np.array(ts), np.array(zs)
     # fit g in the drag-corrected fall z0 - (g/k)(t - (1 - exp(-k t))/k), k = Kftz/m
-    k = 0.048 / M
+    k = RAW["airframe"]["translational_drag_n_s_m"][2] / M
     shape = (t - (1.0 - np.exp(-k * t)) / k) / k
     g_fit = float(np.dot(z0 - z, shape) / np.dot(shape, shape))
     assert g_fit == pytest.approx(G, rel=0.01)
@@ -113,11 +125,37 @@ def test_hover_electrical_power_matches_motor_model():
     v = hovering()
     m = P.motor
     w = math.sqrt(M * G / (4.0 * B))
-    # steady rotor: Kr Km (V - Kr Ke w) / R = Cs + d w^2
-    i = (m.cs_n_m + 3.2320e-7 * w * w) / (m.kr * m.km_n_m_a)
-    volts = m.kr * m.ke_v_s_rad * w + i * m.resistance_ohm
+    # steady rotor: Kt (V - Ke w) / R = Cs + d w^2; the pack also feeds the ESC losses and the avionics
+    i = (m.friction_torque_n_m + DQ * w * w) / m.kt_n_m_a
+    volts = m.ke_v_s_rad * w + i * m.resistance_ohm
     assert v.state.motor_voltages_v == pytest.approx(np.full(4, volts), rel=0.01)
-    assert v.state.electrical_power_w == pytest.approx(4.0 * volts * i, rel=0.01)
+    pack_w = 4.0 * volts * i / m.esc_efficiency + P.avionics_power_w
+    assert v.state.electrical_power_w == pytest.approx(pack_w, rel=0.01)
+
+
+def test_measured_hover_power_matches_the_momentum_theory_derivation():
+    """Over 10 s of hover the SITL's pack energy gives the power docs/vehicle-model.md derives from
+    momentum theory: ideal induced power / figure of merit / motor efficiency / ESC efficiency + avionics."""
+    vehicle = default_vehicle()
+    v = hovering()
+    e0, t0 = v.state.battery.energy_used_j, v.state.time_s
+    st = v.step(10.0)
+    measured_w = (st.battery.energy_used_j - e0) / (st.time_s - t0)
+    r = RAW["rotors"]
+    area = math.pi * (r["diameter_m"] / 2.0) ** 2
+    ideal_w = 4.0 * (M * G / 4.0) ** 1.5 / math.sqrt(2.0 * r["air_density_kg_m3"] * area)
+    shaft_w = ideal_w / r["figure_of_merit"]
+    # motor: torque Q = shaft power / w, i = Q / Kt + i0, V = R i + Ke w (Kt = Ke = 60 / (2 pi KV))
+    m = RAW["motors"]
+    w = math.sqrt(M * G / (4.0 * B))
+    ke = 60.0 / (2.0 * math.pi * m["kv_rpm_per_v"])
+    i = shaft_w / 4.0 / w / ke + m["no_load_current_a"]
+    motor_w = 4.0 * (m["resistance_ohm"] * i + ke * w) * i
+    assert 0.6 < shaft_w / motor_w < 0.9  # motor efficiency
+    derived_w = motor_w / m["esc_efficiency"] + RAW["avionics"]["power_w"]
+    assert derived_w == pytest.approx(vehicle.hover_power_w, rel=1e-9)
+    assert measured_w == pytest.approx(derived_w, rel=0.01)
+    assert 40.0 < measured_w < 90.0  # a 0.5 kg quadrotor on 6 in props: tens of watts
 
 
 # -- ground contact ----------------------------------------------------------------------------------------
@@ -267,7 +305,8 @@ def test_battery_sags_under_load_and_drains():
     st = v.step(10.0)
     assert st.battery.remaining < r0
     assert st.battery.energy_used_j - e0 == pytest.approx(10.0 * st.electrical_power_w, rel=0.02)
-    assert st.battery.consumed_mah == pytest.approx(2200.0 * (1.0 - st.battery.remaining), rel=1e-6)
+    capacity_mah = RAW["battery"]["capacity_mah"]
+    assert st.battery.consumed_mah == pytest.approx(capacity_mah * (1.0 - st.battery.remaining), rel=1e-6)
 
 
 def test_battery_sag_disturbance_lowers_the_pack_voltage():
@@ -279,7 +318,8 @@ def test_battery_sag_disturbance_lowers_the_pack_voltage():
 
 
 def test_battery_model_pure_functions():
-    bp = BatteryParams()
+    bp = BatteryParams(cells=3, capacity_mah=2200.0, internal_resistance_ohm=0.05,
+                       soc_breakpoints=(0.0, 0.5, 0.6, 1.0), cell_ocv_v=(3.27, 3.82, 3.87, 4.20))
     assert open_circuit_voltage_v(bp, 1.0) == pytest.approx(12.6)
     assert open_circuit_voltage_v(bp, 0.0) == pytest.approx(3 * 3.27)
     assert open_circuit_voltage_v(bp, 0.55) == pytest.approx(3 * (3.82 + 3.87) / 2)
@@ -392,7 +432,8 @@ def test_the_collision_sphere_never_enters_obstacles_walls_or_ceiling(heading, s
 
 def test_a_deep_battery_sag_leaves_too_little_voltage_to_hover():
     v = hovering(z=2.0)
-    v.disturbances.battery_sag_v = 6.5  # 12.6 V pack -> about 6.1 V, below the 6.8 V hover voltage
+    assert P.steady_voltage_v(P.hover_rotor_speed_rad_s) > 6.5  # hover needs about 6.9 V at the motors
+    v.disturbances.battery_sag_v = 6.5  # 12.6 V pack -> about 6.0 V, below the hover voltage
     st = v.step(2.0)
     assert st.battery.voltage_v < 6.5
     assert np.all(st.motor_voltages_v <= st.battery.voltage_v + 1e-9)  # voltage limits [0, battery]
