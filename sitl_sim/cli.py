@@ -15,6 +15,7 @@ import numpy as np
 
 from mission.errors import MapError
 from mission.roommap import load_map
+from mission.vehicle import DEFAULT_VEHICLE_FILE, load_vehicle
 
 from . import faults as faults_mod
 from .commander import Commander, CommanderConfig
@@ -62,6 +63,16 @@ def _nonneg(text: str) -> float:
     return value
 
 
+def _fraction(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not 0 < value <= 1:
+        raise argparse.ArgumentTypeError(f"must be in (0, 1]: {text!r}")
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
     doc = faults_mod.__doc__ or ""
     grammar = doc[doc.index("Grammar"):] if "Grammar" in doc else doc
@@ -70,6 +81,10 @@ def build_parser() -> argparse.ArgumentParser:
                 "binds 18570+N and sends to 14550+N.",
                 epilog="Fault g" + grammar[1:], formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--map", required=True, help="room map YAML (the vehicle starts under its dock)")
+    p.add_argument("--vehicle", default=str(DEFAULT_VEHICLE_FILE), metavar="FILE",
+                   help="vehicle model YAML: airframe, rotors, motors, battery (default config/vehicle.yaml)")
+    p.add_argument("--battery", type=_fraction, default=1.0, metavar="FRACTION",
+                   help="state of charge of the pack at start, 0..1 (default 1: full)")
     p.add_argument("--instance", type=_instance, default=0, help="port offset N as PX4 (default 0)")
     p.add_argument("--speedup", type=_positive, default=1.0, help="simulated seconds per wall second")
     p.add_argument("--dialect", choices=sorted(DIALECTS), default="px4")
@@ -102,16 +117,19 @@ def _main(argv: list[str] | None) -> int:
     try:
         plan = FaultPlan.parse(args.fault)
         room_map = load_map(args.map)
+        vehicle_model = load_vehicle(args.vehicle)
         dock = room_map.dock
         key = load_key(args.signing_key) if args.signing_key else None
     except (MapError, FaultSpecError, SigningKeyError) as exc:
         sys.stderr.write(f"{PROG}: {exc}\n")
         return 2
-    from .physics.vehicle import QuadrotorVehicle  # the physics is only needed to fly
+    from .physics.params import QuadrotorParams  # the physics is only needed to fly
+    from .physics.vehicle import QuadrotorVehicle
 
     rng = np.random.default_rng(args.seed)
     true_map = displaced_map(room_map, *plan.map_offset_m())
-    vehicle = QuadrotorVehicle(room_map=true_map, start_position_m=(dock[0], dock[1], 0.0),
+    vehicle = QuadrotorVehicle(params=QuadrotorParams.from_vehicle(vehicle_model, args.battery),
+                               room_map=true_map, start_position_m=(dock[0], dock[1], 0.0),
                                rng=np.random.default_rng(args.seed + 1))
     commander = Commander(vehicle, CommanderConfig(dialect=DIALECTS[args.dialect],
                                                    estimator_init_s=args.estimator_delay))
