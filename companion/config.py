@@ -8,13 +8,14 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
 import yaml
 
 from mission.safety import PROFILES, SafetyProfile
+from mission.vehicle import Vehicle, VehicleError, default_vehicle, load_vehicle
 
 
 class ConfigError(Exception):
@@ -80,16 +81,22 @@ class SafetyConfig:
     lookahead_s: float = 1.0
     breach_tolerance_m: float = 0.08  # of the 0.10 m buffer: a prediction this deep is a near-contact
     telemetry_timeout_s: float = 1.0
-    battery_reserve_pct: float = 20.0  # must remain after the whole mission (preflight)
     battery_land_pct: float = 10.0  # in flight: below this, land now
     battery_min_v: float | None = None
-    battery_capacity_wh: float = 60.0
-    hover_power_w: float = 150.0
     max_replans: int = 3
+    # from the vehicle file (vehicle.file), not settable here: one model for planner, SITL and companion
+    battery_reserve_pct: float = field(default_factory=lambda: default_vehicle().battery.reserve_pct)
+    battery_capacity_wh: float = field(default_factory=lambda: default_vehicle().battery.energy_j / 3600.0)
+    hover_power_w: float = field(default_factory=lambda: default_vehicle().hover_power_w)
 
     @property
     def safety_profile(self) -> SafetyProfile:
         return PROFILES[self.profile]
+
+
+@dataclass(frozen=True)
+class VehicleConfig:
+    file: str | None = None  # the vehicle model (mission/vehicle.py); None: the project's config/vehicle.yaml
 
 
 @dataclass(frozen=True)
@@ -112,7 +119,9 @@ class Config:
     safety: SafetyConfig = SafetyConfig()
     control: ControlConfig = ControlConfig()
     logs: LogsConfig = LogsConfig()
+    vehicle: VehicleConfig = VehicleConfig()
     source: str = "<defaults>"
+    vehicle_model: Vehicle = field(default_factory=default_vehicle)  # loaded from vehicle.file
 
     def control_socket_path(self) -> str:
         if self.control.socket:
@@ -126,7 +135,12 @@ class Config:
 _SECTIONS: dict[str, type] = {
     "link": LinkConfig, "frame": FrameConfig, "mission": MissionConfig, "setpoints": SetpointConfig,
     "planner": PlannerSettings, "safety": SafetyConfig, "control": ControlConfig, "logs": LogsConfig,
+    "vehicle": VehicleConfig,
 }
+# keys that now come from the vehicle file: a clear error instead of two disagreeing numbers
+_MOVED = {("safety", "battery_reserve_pct"): "battery.reserve_pct",
+          ("safety", "battery_capacity_wh"): "battery.capacity_mah and battery.voltage_curve",
+          ("safety", "hover_power_w"): "the rotor, motor and avionics model"}
 # YAML key -> dataclass field where they differ
 _RENAMES = {("frame", "origin"): "origin_m"}
 
@@ -136,7 +150,6 @@ _RANGES: dict[tuple[str, str], tuple[float, float]] = {
     ("setpoints", "realtime_priority"): (0, 99),
     ("link", "system_id"): (1, 255),
     ("link", "component_id"): (1, 255),
-    ("safety", "battery_reserve_pct"): (0.0, 100.0),
     ("safety", "battery_land_pct"): (0.0, 100.0),
     ("planner", "population"): (2, 10000),
     ("planner", "iterations"): (1, 100000),
@@ -180,7 +193,16 @@ def parse_config(data: Any, source: str = "<memory>") -> Config:
         if not isinstance(raw, dict):
             raise ConfigError(f"{source}: {key}: must be a mapping (got {raw!r})")
         sections[key] = _section(source, key, _SECTIONS[key], raw)
-    return Config(**sections, source=source)
+    vehicle_file = sections.get("vehicle", VehicleConfig()).file
+    try:
+        vehicle = default_vehicle() if vehicle_file is None else load_vehicle(vehicle_file)
+    except VehicleError as exc:
+        raise ConfigError(f"{source}: vehicle.file: {exc}") from None
+    safety = sections.get("safety", SafetyConfig())
+    sections["safety"] = replace(safety, battery_reserve_pct=vehicle.battery.reserve_pct,
+                                 battery_capacity_wh=vehicle.battery.energy_j / 3600.0,
+                                 hover_power_w=vehicle.hover_power_w)
+    return Config(**sections, source=source, vehicle_model=vehicle)
 
 
 def _section(source: str, section: str, cls: type, raw: dict[str, Any]) -> Any:
@@ -190,9 +212,12 @@ def _section(source: str, section: str, cls: type, raw: dict[str, Any]) -> Any:
     for key, value in raw.items():
         name = _RENAMES.get((section, key), key)
         where = f"{section}.{key}"
+        if (section, name) in _MOVED:
+            raise ConfigError(f"{source}: {where}: moved to the vehicle file (vehicle.file): "
+                              f"{_MOVED[(section, name)]} (got {value!r})")
         if name not in types:
             raise ConfigError(f"{source}: {where}: unknown key (expected one of "
-                              f"{', '.join(k for k in types)})")
+                              f"{', '.join(k for k in types if (section, k) not in _MOVED)})")
         values[name] = _coerce(source, where, str(types[name]), value)
         rng = _RANGES.get((section, name))
         if rng is not None and values[name] is not None and not rng[0] <= values[name] <= rng[1]:

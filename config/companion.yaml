@@ -42,12 +42,11 @@ safety:
   lookahead_s: 1.0                    # predicted-breach horizon
   breach_tolerance_m: 0.08            # a prediction may dip this far into the buffer before we act
   telemetry_timeout_s: 1.0
-  battery_reserve_pct: 20             # must remain after the whole planned mission
   battery_land_pct: 10                # in flight: land now below this
   battery_min_v: null
-  battery_capacity_wh: 60
-  hover_power_w: 150
   max_replans: 3
+vehicle:
+  file: null                          # vehicle model (mass, rotors, motors, battery, reserve); null: config/vehicle.yaml
 control:
   socket: null                        # default: $RUNTIME_DIRECTORY/control.sock or /tmp/companion-<uid>/control.sock
 logs:
