@@ -28,8 +28,11 @@ import yaml
 
 from .errors import MapError
 from .geometry import FloatArray
+from .trajectory import GRAVITY_M_S2
 
-GRAVITY_M_S2 = 9.81
+__all__ = ["GRAVITY_M_S2", "Airframe", "Battery", "Motors", "Rotors", "Vehicle", "VehicleError", "default_vehicle",
+           "load_vehicle", "parse_vehicle", "DEFAULT_VEHICLE_FILE"]
+
 DEFAULT_VEHICLE_FILE = Path(__file__).resolve().parents[1] / "config" / "vehicle.yaml"
 
 
