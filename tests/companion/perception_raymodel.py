@@ -1,0 +1,105 @@
+"""Test helper, independent of the code under test: a 2-D ray caster producing real OBSTACLE_DISTANCE messages.
+
+The world is the room rectangle [0, X] x [0, Y] plus vertical circles (people, unmapped and mapped cylinders).
+Bin ``i`` looks ``offset_deg + i * increment_deg`` clockwise from the nose (BODY_FRD) or from north.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from pymavlink.dialects.v20 import common as mavlink
+
+MAV = mavlink.MAVLink(None, srcSystem=1, srcComponent=158)
+
+
+@dataclass(frozen=True)
+class Circle:
+    x: float
+    y: float
+    r: float
+
+
+@dataclass(frozen=True)
+class Sensor:
+    """A forward depth camera by default: 87 deg across 72 bins, 0.2-8 m."""
+
+    hfov_deg: float = 87.0
+    min_m: float = 0.2
+    max_m: float = 8.0
+    bins: int = 72
+
+    @property
+    def increment_deg(self) -> float:
+        return self.hfov_deg / self.bins
+
+    @property
+    def offset_deg(self) -> float:
+        return -self.hfov_deg / 2.0 if self.hfov_deg < 360.0 else 0.0
+
+
+LIDAR_360 = Sensor(hfov_deg=360.0, min_m=0.1, max_m=8.0)
+
+
+def ray_range(ox: float, oy: float, angle: float, room_xy: tuple[float, float], circles: list[Circle]) -> float:
+    """Distance from (ox, oy) along room angle ``angle`` (CCW from east) to the first surface."""
+    dx, dy = math.cos(angle), math.sin(angle)
+    best = math.inf
+    for lim, o, d in ((room_xy[0], ox, dx), (room_xy[1], oy, dy)):
+        if d > 1e-12:
+            best = min(best, (lim - o) / d)
+        elif d < -1e-12:
+            best = min(best, -o / d)
+    for c in circles:
+        fx, fy = ox - c.x, oy - c.y
+        b = fx * dx + fy * dy
+        disc = b * b - (fx * fx + fy * fy - c.r * c.r)
+        if disc < 0:
+            continue
+        t = -b - math.sqrt(disc)
+        if t >= 0:
+            best = min(best, t)
+    return best
+
+
+def scan_cm(ox: float, oy: float, yaw_rad: float, sensor: Sensor, room_xy: tuple[float, float],
+            circles: list[Circle], rng: np.random.Generator | None = None, noise_m: float = 0.0) -> list[int]:
+    out = []
+    for i in range(sensor.bins):
+        bearing = math.radians(sensor.offset_deg + i * sensor.increment_deg)
+        r = ray_range(ox, oy, yaw_rad - bearing, room_xy, circles)
+        if rng is not None and noise_m > 0:
+            r += float(rng.normal(0.0, noise_m))
+        if r > sensor.max_m:
+            out.append(int(round(sensor.max_m * 100)) + 1)
+        elif r < sensor.min_m:
+            out.append(0)
+        else:
+            out.append(int(round(r * 100)))
+    return out
+
+
+def obstacle_distance_msg(distances_cm: list[int], sensor: Sensor, time_s: float,
+                          frame: int = mavlink.MAV_FRAME_BODY_FRD, offset_deg: float | None = None,
+                          increment: int = 0, use_increment_f: bool = True):
+    """A real pymavlink OBSTACLE_DISTANCE message (packed and parsed back, as it arrives on a link)."""
+    msg = mavlink.MAVLink_obstacle_distance_message(
+        int(time_s * 1e6), mavlink.MAV_DISTANCE_SENSOR_INFRARED, distances_cm, increment,
+        int(round(sensor.min_m * 100)), int(round(sensor.max_m * 100)),
+        sensor.increment_deg if use_increment_f else 0.0,
+        sensor.offset_deg if offset_deg is None else offset_deg, frame)
+    return MAV.decode(bytearray(msg.pack(MAV)))
+
+
+def local_position_msg(time_s: float, x_enu: float, y_enu: float, z_enu: float, vx: float = 0.0, vy: float = 0.0):
+    """LOCAL_POSITION_NED for the identity alignment (north = room y, east = room x)."""
+    m = mavlink.MAVLink_local_position_ned_message(int(time_s * 1000), y_enu, x_enu, -z_enu, vy, vx, 0.0)
+    return MAV.decode(bytearray(m.pack(MAV)))
+
+
+def attitude_msg(time_s: float, yaw_room_rad: float):
+    yaw_ned = math.atan2(math.cos(yaw_room_rad), math.sin(yaw_room_rad))  # pi/2 - yaw, wrapped
+    m = mavlink.MAVLink_attitude_message(int(time_s * 1000), 0.0, 0.0, yaw_ned, 0.0, 0.0, 0.0)
+    return MAV.decode(bytearray(m.pack(MAV)))

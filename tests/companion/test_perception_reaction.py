@@ -1,0 +1,176 @@
+"""Table-driven tests of every reaction rule."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from companion.failsafe import Action
+from companion.perception import (
+    ACTIONS,
+    ObstacleKind,
+    Reaction,
+    ReactionState,
+    SenseReason,
+    SensingConfig,
+    Situation,
+    Track,
+    as_map_update,
+    decide,
+)
+from mission.roommap import parse_map
+from mission.safety import NORMAL
+from tests.companion.perception_helpers import OPEN, placed_scan
+
+CFG = SensingConfig()
+T = 100.0
+X0 = (1.0, 3.0, 1.0)
+EAST = np.array([[1.0, 3.0, 1.0], [9.0, 3.0, 1.0]])  # the path ahead: along +x
+WEST = np.array([[1.0, 3.0, 1.0], [0.5, 3.0, 1.0]])
+
+
+def track(x, y, vx=0.0, vy=0.0, kind=ObstacleKind.PERSON_SIZED, r=0.25, hits=10, static_for=0.5, tid=1):
+    return Track(tid, (x, y), (vx, vy), r, 2 * r, T - 5.0, T, T, hits, seen_moving=kind is ObstacleKind.PERSON,
+                 kind=kind, static_since_s=T - static_for)
+
+
+def situation(tracks=(), path=EAST, scan_age=0.0, last=0.0, position=X0, velocity=(0.0, 0.0, 0.0), now=T, **kw):
+    scan = placed_scan(position, 0.0, now - scan_age) if scan_age is not None else None
+    return Situation(now, position, velocity, path, 1.0, tuple(tracks), scan,
+                     None if last is None else now - last, **kw)
+
+
+ROOM = parse_map(OPEN)
+
+CASES = [
+    # (name, situation, state, action, reason, detail fragment)
+    ("clear", situation(), ReactionState(), Reaction.GO, SenseReason.CLEAR, "clear"),
+    ("never a scan", situation(last=None), ReactionState(), Reaction.FAILSAFE, SenseReason.SENSOR_TIMEOUT,
+     "never received"),
+    ("sensor silent", situation(last=2.5), ReactionState(), Reaction.FAILSAFE, SenseReason.SENSOR_TIMEOUT,
+     "none for 2.5 s"),
+    ("on the ground: no failsafe", situation(last=None, in_flight=False), ReactionState(), Reaction.GO,
+     SenseReason.CLEAR, "clear"),
+    ("someone 2 m ahead: slow", situation([track(3.0, 3.0)]), ReactionState(), Reaction.SLOW,
+     SenseReason.PERSON_AHEAD, "someone 0.9 m ahead"),
+    ("someone 1 m ahead: hold", situation([track(2.0, 3.0)]), ReactionState(), Reaction.HOLD,
+     SenseReason.PERSON_AHEAD, "waiting: someone"),
+    ("person stopped 1 m ahead: hold", situation([track(2.0, 3.0, kind=ObstacleKind.PERSON)]), ReactionState(),
+     Reaction.HOLD, SenseReason.PERSON_AHEAD, "waiting: person"),
+    ("person beside the path", situation([track(3.0, 4.2)]), ReactionState(), Reaction.GO, SenseReason.CLEAR,
+     "clear"),
+    ("object 1.5 m ahead: slow", situation([track(2.5, 3.0, kind=ObstacleKind.OBJECT, r=0.5)]),
+     ReactionState(), Reaction.SLOW, SenseReason.OBSTACLE_AHEAD, "slowing to 0.7 m/s: obstacle"),
+    ("person walking across 2 m ahead", situation([track(3.0, 1.0, vy=1.2, kind=ObstacleKind.PERSON)]),
+     ReactionState(), Reaction.SLOW, SenseReason.PERSON_AHEAD, ": person 0.9 m ahead"),
+    ("person walking away from the path", situation([track(4.0, 1.0, vy=-1.2, kind=ObstacleKind.PERSON)]),
+     ReactionState(), Reaction.GO, SenseReason.CLEAR, "clear"),
+    ("person walking up to the drone", situation([track(2.35, 3.0, vx=-1.0, kind=ObstacleKind.PERSON)], path=None),
+     ReactionState(), Reaction.RETREAT, SenseReason.PERSON_APPROACHING, "backing away: person 1.1 m away"),
+    ("hovering, nobody near", situation(path=None), ReactionState(), Reaction.GO, SenseReason.CLEAR, "clear"),
+    ("held, clear but not long enough", situation(), ReactionState(holding=True, blocked_since_s=T - 3),
+     Reaction.HOLD, SenseReason.CLEAR, "waiting: clear for 0.0 s of 1.0 s"),
+    ("held, clear long enough: go on", situation(),
+     ReactionState(holding=True, clear_since_s=T - 1.5, blocked_since_s=T - 3), Reaction.GO, SenseReason.CLEAR,
+     "clear"),
+    ("held, the way opens a little: still waiting", situation([track(3.3, 3.0)]),
+     ReactionState(holding=True, clear_since_s=T - 5, blocked_since_s=T - 6), Reaction.HOLD,
+     SenseReason.PERSON_AHEAD, "waiting: someone 1."),
+    ("blocked too long: dock", situation([track(2.0, 3.0)]), ReactionState(holding=True, blocked_since_s=T - 31),
+     Reaction.RETURN_TO_DOCK, SenseReason.BLOCKED, "blocked for 31 s: returning to the dock"),
+    ("blocked, no way back: land", situation([track(2.0, 3.0)], return_feasible=False),
+     ReactionState(holding=True, blocked_since_s=T - 31), Reaction.LAND, SenseReason.BLOCKED, "landing at"),
+    ("static object confirmed on the path: replan",
+     situation([track(3.0, 3.0, kind=ObstacleKind.OBJECT, r=0.5, static_for=3.0)]), ReactionState(),
+     Reaction.REPLAN, SenseReason.STATIC_OBSTACLE, "replanning: unmapped obstacle 1.2 m ahead (1.0 m wide)"),
+    ("static object already replanned around: governed",
+     situation([track(2.5, 3.0, kind=ObstacleKind.OBJECT, r=0.5, static_for=3.0)]),
+     ReactionState(replanned_ids=frozenset({1})),
+     Reaction.SLOW, SenseReason.OBSTACLE_AHEAD, "obstacle 0."),
+    ("new object on the path: not yet replanned", situation([track(2.5, 3.0, kind=ObstacleKind.OBJECT, r=0.5,
+                                                                   static_for=0.5)]), ReactionState(),
+     Reaction.SLOW, SenseReason.OBSTACLE_AHEAD, "obstacle"),
+    ("flying backwards out of view: creep", situation(path=WEST), ReactionState(), Reaction.CREEP,
+     SenseReason.NO_DATA_AHEAD, "creeping at 0.2 m/s"),
+    ("stale scan: creep", situation(scan_age=0.8), ReactionState(), Reaction.CREEP, SenseReason.NO_DATA_AHEAD,
+     "creeping"),
+]
+
+
+@pytest.mark.parametrize("name, sit, state, action, reason, detail", CASES, ids=[c[0] for c in CASES])
+def test_rules(name, sit, state, action, reason, detail):
+    decision, _ = decide(state, sit, CFG, NORMAL, ROOM)
+    assert (decision.action, decision.reason) == (action, reason), decision.detail
+    assert detail in decision.detail
+
+
+def test_governed_speed_value_for_a_person_ahead():
+    decision, _ = decide(ReactionState(), situation([track(3.0, 3.0)]), CFG, NORMAL, ROOM)
+    # free distance 2.0 - 0.3 (person radius at least) - 0.35 - 0.5 = 0.85 m: v = sqrt(0.4^2 + 2 (d - 0.2)) - 0.4
+    assert decision.free_distance_m == pytest.approx(0.85, abs=0.051)
+    assert decision.speed_m_s == pytest.approx(math.sqrt(0.16 + 2 * (decision.free_distance_m - 0.2)) - 0.4)
+    assert decision.nearest_person_m == pytest.approx(1.7)
+
+
+def test_hold_then_resume_with_hysteresis():
+    person = track(2.0, 3.0)
+    d1, s1 = decide(ReactionState(), situation([person]), CFG, NORMAL, ROOM)
+    assert d1.action is Reaction.HOLD and s1.holding and s1.blocked_since_s == T
+    d2, s2 = decide(s1, situation([]), CFG, NORMAL, ROOM)  # gone: clear since now
+    assert d2.action is Reaction.HOLD and s2.clear_since_s == T
+    d3, s3 = decide(s2, situation([], now=T + 1.01), CFG, NORMAL, ROOM)
+    assert d3.action is Reaction.GO and not s3.holding and s3.blocked_since_s is None
+
+
+def test_retreat_setpoint_is_away_from_the_person_and_free():
+    person = track(2.2, 3.0, vx=-1.0, kind=ObstacleKind.PERSON)
+    decision, state = decide(ReactionState(), situation([person], path=None), CFG, NORMAL, ROOM)
+    target = np.asarray(decision.setpoint_m)
+    step = target[:2] - np.asarray(X0[:2])
+    assert np.linalg.norm(step) == pytest.approx(CFG.retreat_distance_m)
+    assert step @ (np.array([2.2, 3.0]) - np.asarray(X0[:2])) <= 0.0  # never toward the person
+    assert ROOM.clearance_margin(target) >= 0.0
+    assert state.blocked_since_s == T
+
+
+def test_walking_person_retreat_goes_off_their_line():
+    person = track(3.0, 3.0, vx=-1.2, kind=ObstacleKind.PERSON)  # walking straight at the drone along y = 3
+    decision, _ = decide(ReactionState(), situation([person], path=None), CFG, NORMAL, ROOM)
+    assert decision.action is Reaction.RETREAT
+    assert abs(decision.setpoint_m[1] - 3.0) >= 0.5  # sideways, off the line y = 3
+
+
+def test_cornered():
+    corner = (0.4, 0.4, 1.0)
+    person = track(1.2, 1.2, vx=-0.8, vy=-0.8, kind=ObstacleKind.PERSON)
+    decision, _ = decide(ReactionState(), situation([person], path=None, position=corner), CFG, NORMAL, ROOM)
+    assert (decision.action, decision.reason) == (Reaction.HOLD, SenseReason.CORNERED)
+
+
+def test_replan_primitives_in_map_update_form():
+    obj = track(3.0, 3.0, kind=ObstacleKind.OBJECT, r=0.5, static_for=3.0)
+    chair = track(6.0, 4.0, kind=ObstacleKind.PERSON_SIZED, r=0.25, static_for=3.0, tid=2)
+    decision, state = decide(ReactionState(), situation([obj, chair]), CFG, NORMAL, ROOM)
+    assert decision.action is Reaction.REPLAN and state.replanned_ids == {1, 2}
+    update = as_map_update(decision.obstacles)
+    assert update[0] == {"shape": "cylinder", "center": [3.0, 3.0], "radius": 0.6, "height": 2.5, "base": 0.0}
+    assert update[1]["radius"] == pytest.approx(0.3 + 0.1 + 0.5)  # person-sized: at least 0.3, + person clearance
+    new_map = parse_map({**OPEN, "obstacles": update})  # the map accepts them as they are
+    assert new_map.clearance_margin(np.array([3.0, 3.0, 1.0])) < 0.0
+
+
+def test_land_spot_is_free_and_near():
+    decision, _ = decide(ReactionState(holding=True, blocked_since_s=T - 40), situation([track(2.0, 3.0)]),
+                         replace(CFG, blocked_action="land"), NORMAL, ROOM)
+    assert decision.action is Reaction.LAND
+    spot = np.asarray(decision.setpoint_m)
+    assert spot[2] == 0.0 and np.hypot(*(spot[:2] - np.asarray(X0[:2]))) <= 3.0
+    assert ROOM.clearance_margin(np.array([spot[0], spot[1], 1.0])) >= 0.0
+    assert np.hypot(spot[0] - 2.0, spot[1] - 3.0) >= 0.25 + 0.35 + 0.5
+
+
+def test_sensor_timeout_action_is_land():
+    assert ACTIONS[SenseReason.SENSOR_TIMEOUT] is Action.LAND
