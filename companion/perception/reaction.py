@@ -177,9 +177,9 @@ def _approaching(tr: Track, x: np.ndarray, v: np.ndarray, t: float, config: Sens
     if dist - radius < reach_m and closing > config.retreat_closing_m_s:
         return True
     if tr.kind is ObstacleKind.PERSON and tr.speed_m_s > config.moving_speed_m_s and closing > 0.0:
-        end = p + np.asarray(tr.velocity_xy_m_s) * config.person_horizon_s
-        ab = end - p
-        s = float(np.clip((rel @ ab) / float(ab @ ab), 0.0, 1.0))
+        ab = np.asarray(tr.velocity_xy_m_s) * config.person_horizon_s
+        denom = float(ab @ ab)
+        s = float(np.clip((rel @ ab) / denom, 0.0, 1.0)) if denom > 1e-12 else 0.0
         return float(np.hypot(*(x[:2] - (p + s * ab)))) < reach_m + radius
     return False
 

@@ -43,42 +43,29 @@ class Sensor:
 LIDAR_360 = Sensor(hfov_deg=360.0, min_m=0.1, max_m=8.0)
 
 
-def ray_range(ox: float, oy: float, angle: float, room_xy: tuple[float, float], circles: list[Circle]) -> float:
-    """Distance from (ox, oy) along room angle ``angle`` (CCW from east) to the first surface."""
-    dx, dy = math.cos(angle), math.sin(angle)
-    best = math.inf
-    for lim, o, d in ((room_xy[0], ox, dx), (room_xy[1], oy, dy)):
-        if d > 1e-12:
-            best = min(best, (lim - o) / d)
-        elif d < -1e-12:
-            best = min(best, -o / d)
+def scan_cm(ox: float, oy: float, yaw_rad: float, sensor: Sensor, room_xy: tuple[float, float],
+            circles: list[Circle], rng: np.random.Generator | None = None, noise_m: float = 0.0) -> list[int]:
+    """The 72 (``sensor.bins``) distances in cm, with MAVLink's codes for nothing seen and touching."""
+    bearings = np.radians(sensor.offset_deg + np.arange(sensor.bins) * sensor.increment_deg)
+    angles = yaw_rad - bearings
+    dx, dy = np.cos(angles), np.sin(angles)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tx = np.where(dx > 1e-12, (room_xy[0] - ox) / dx, np.where(dx < -1e-12, -ox / dx, np.inf))
+        ty = np.where(dy > 1e-12, (room_xy[1] - oy) / dy, np.where(dy < -1e-12, -oy / dy, np.inf))
+    r = np.minimum(tx, ty)
     for c in circles:
         fx, fy = ox - c.x, oy - c.y
         b = fx * dx + fy * dy
         disc = b * b - (fx * fx + fy * fy - c.r * c.r)
-        if disc < 0:
-            continue
-        t = -b - math.sqrt(disc)
-        if t >= 0:
-            best = min(best, t)
-    return best
-
-
-def scan_cm(ox: float, oy: float, yaw_rad: float, sensor: Sensor, room_xy: tuple[float, float],
-            circles: list[Circle], rng: np.random.Generator | None = None, noise_m: float = 0.0) -> list[int]:
-    out = []
-    for i in range(sensor.bins):
-        bearing = math.radians(sensor.offset_deg + i * sensor.increment_deg)
-        r = ray_range(ox, oy, yaw_rad - bearing, room_xy, circles)
-        if rng is not None and noise_m > 0:
-            r += float(rng.normal(0.0, noise_m))
-        if r > sensor.max_m:
-            out.append(int(round(sensor.max_m * 100)) + 1)
-        elif r < sensor.min_m:
-            out.append(0)
-        else:
-            out.append(int(round(r * 100)))
-    return out
+        with np.errstate(invalid="ignore"):
+            t = -b - np.sqrt(disc)
+        hit = (disc >= 0) & (t >= 0)
+        r = np.where(hit, np.minimum(r, t), r)
+    if rng is not None and noise_m > 0:
+        r = r + rng.normal(0.0, noise_m, r.shape)
+    cm = np.rint(r * 100.0)
+    cm = np.where(r > sensor.max_m, int(round(sensor.max_m * 100)) + 1, np.where(r < sensor.min_m, 0, cm))
+    return [int(v) for v in cm]
 
 
 def obstacle_distance_msg(distances_cm: list[int], sensor: Sensor, time_s: float,
@@ -93,13 +80,15 @@ def obstacle_distance_msg(distances_cm: list[int], sensor: Sensor, time_s: float
     return MAV.decode(bytearray(msg.pack(MAV)))
 
 
-def local_position_msg(time_s: float, x_enu: float, y_enu: float, z_enu: float, vx: float = 0.0, vy: float = 0.0):
-    """LOCAL_POSITION_NED for the identity alignment (north = room y, east = room x)."""
+def local_position_msg(time_s: float, x_enu: float, y_enu: float, z_enu: float, vx: float = 0.0, vy: float = 0.0,
+                       wire: bool = True):
+    """LOCAL_POSITION_NED for the identity alignment (north = room y, east = room x); ``wire``: packed and
+    parsed back (else the message object as built, which the closed loop uses to save time)."""
     m = mavlink.MAVLink_local_position_ned_message(int(time_s * 1000), y_enu, x_enu, -z_enu, vy, vx, 0.0)
-    return MAV.decode(bytearray(m.pack(MAV)))
+    return MAV.decode(bytearray(m.pack(MAV))) if wire else m
 
 
-def attitude_msg(time_s: float, yaw_room_rad: float):
+def attitude_msg(time_s: float, yaw_room_rad: float, wire: bool = True):
     yaw_ned = math.atan2(math.cos(yaw_room_rad), math.sin(yaw_room_rad))  # pi/2 - yaw, wrapped
     m = mavlink.MAVLink_attitude_message(int(time_s * 1000), 0.0, 0.0, yaw_ned, 0.0, 0.0, 0.0)
-    return MAV.decode(bytearray(m.pack(MAV)))
+    return MAV.decode(bytearray(m.pack(MAV))) if wire else m
