@@ -28,6 +28,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import connected_components
 
 from companion.perception.decode import BinState
 from companion.perception.placement import PlacedScan
@@ -91,19 +93,7 @@ def cluster_points(points_xy: FloatArray, origin_xy: tuple[float, float], gap_m:
     if k == 0:
         return []
     d = np.hypot(pts[:, None, 0] - pts[None, :, 0], pts[:, None, 1] - pts[None, :, 1])
-    parent = np.arange(k)
-
-    def find(i: int) -> int:
-        while parent[i] != i:
-            parent[i] = parent[parent[i]]
-            i = int(parent[i])
-        return i
-
-    for i, j in zip(*np.nonzero(np.triu(d < gap_m, 1)), strict=True):
-        ri, rj = find(int(i)), find(int(j))
-        if ri != rj:
-            parent[max(ri, rj)] = min(ri, rj)
-    roots = np.array([find(i) for i in range(k)])
+    _, roots = connected_components(csr_matrix(d < gap_m), directed=False)
     clusters = []
     for root in np.unique(roots):
         idx = np.flatnonzero(roots == root)

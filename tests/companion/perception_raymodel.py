@@ -23,6 +23,17 @@ class Circle:
 
 
 @dataclass(frozen=True)
+class Rect:
+    """A box footprint: centre, full sizes, yaw (rad, counter-clockwise)."""
+
+    x: float
+    y: float
+    sx: float
+    sy: float
+    yaw: float = 0.0
+
+
+@dataclass(frozen=True)
 class Sensor:
     """A forward depth camera by default: 87 deg across 72 bins, 0.2-8 m."""
 
@@ -44,7 +55,8 @@ LIDAR_360 = Sensor(hfov_deg=360.0, min_m=0.1, max_m=8.0)
 
 
 def scan_cm(ox: float, oy: float, yaw_rad: float, sensor: Sensor, room_xy: tuple[float, float],
-            circles: list[Circle], rng: np.random.Generator | None = None, noise_m: float = 0.0) -> list[int]:
+            circles: list[Circle], rng: np.random.Generator | None = None, noise_m: float = 0.0,
+            rects: tuple[Rect, ...] = ()) -> list[int]:
     """The 72 (``sensor.bins``) distances in cm, with MAVLink's codes for nothing seen and touching."""
     bearings = np.radians(sensor.offset_deg + np.arange(sensor.bins) * sensor.increment_deg)
     angles = yaw_rad - bearings
@@ -61,6 +73,17 @@ def scan_cm(ox: float, oy: float, yaw_rad: float, sensor: Sensor, room_xy: tuple
             t = -b - np.sqrt(disc)
         hit = (disc >= 0) & (t >= 0)
         r = np.where(hit, np.minimum(r, t), r)
+    for b in rects:  # slab method in the box's own frame
+        c, s_ = math.cos(b.yaw), math.sin(b.yaw)
+        lx, ly = c * (ox - b.x) + s_ * (oy - b.y), -s_ * (ox - b.x) + c * (oy - b.y)
+        ldx, ldy = c * dx + s_ * dy, -s_ * dx + c * dy
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t1x, t2x = (-b.sx / 2 - lx) / ldx, (b.sx / 2 - lx) / ldx
+            t1y, t2y = (-b.sy / 2 - ly) / ldy, (b.sy / 2 - ly) / ldy
+        near = np.maximum(np.minimum(t1x, t2x), np.minimum(t1y, t2y))
+        far = np.minimum(np.maximum(t1x, t2x), np.maximum(t1y, t2y))
+        hit = (near <= far) & (far >= 0)
+        r = np.where(hit, np.minimum(r, np.maximum(near, 0.0)), r)
     if rng is not None and noise_m > 0:
         r = r + rng.normal(0.0, noise_m, r.shape)
     cm = np.rint(r * 100.0)
