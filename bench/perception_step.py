@@ -22,6 +22,10 @@ core):
 
 Also counted (not timed): the scans between a person stepping onto the path and the HOLD decision, and
 between a person starting to walk and the track being classified as a person.
+
+``--closed-loop N`` also runs the closed-loop simulation of ``tests/companion/test_perception_closed_loop``
+(a point vehicle on a 10 m straight path at 1 m/s, a person crossing at 1.0-1.4 m/s) for seeds 0..N-1 with
+each sensor and prints the closest approaches.
 """
 
 from __future__ import annotations
@@ -155,12 +159,38 @@ def scans_to_person(room_map) -> int:
     return -1
 
 
+def closed_loop(n: int) -> dict[str, dict[str, float]]:
+    from tests.companion.test_perception_closed_loop import CAMERA as LOOP_CAMERA
+    from tests.companion.test_perception_closed_loop import LIDAR_360, run
+
+    cfg = SensingConfig()
+    out = {}
+    for name, sensor in (("lidar360", LIDAR_360), ("camera87", LOOP_CAMERA)):
+        runs = [run(seed, sensor, cfg) for seed in range(n)]
+        surf = [o.min_surface_m for o in runs]
+        appr = [o.min_surface_approaching_m for o in runs]
+        times = [o.reached_goal_s for o in runs if o.reached_goal_s is not None]
+        row = {"seeds": n, "min_surface_m": min(surf), "min_surface_approaching_m": min(appr),
+               "violations": sum(s < 0.35 or a < 0.35 + cfg.person_clearance_m
+                                 for s, a in zip(surf, appr, strict=True)),
+               "reached": len(times), "time_to_goal_p50_s": float(np.median(times)) if times else float("nan"),
+               "time_to_goal_max_s": max(times) if times else float("nan"),
+               "retreats": sum(Reaction.RETREAT in o.actions for o in runs)}
+        out[name] = row
+        print(f"  closed loop {name}: {n} seeds, closest {row['min_surface_m']:.3f} m, closest while approaching "
+              f"{row['min_surface_approaching_m']:.3f} m, violations {row['violations']}, reached {row['reached']}, "
+              f"10 m in p50 {row['time_to_goal_p50_s']:.1f} s / max {row['time_to_goal_max_s']:.1f} s, "
+              f"retreats in {row['retreats']}")
+    return out
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--map", default=str(ROOT / "config/rooms/apartment.yaml"))
     ap.add_argument("--scans", type=int, default=600)
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--json", default=None)
+    ap.add_argument("--closed-loop", type=int, default=0, metavar="N", help="closed-loop seeds per sensor")
     args = ap.parse_args()
     room_map = load_map(args.map)
     frames = stream(room_map, args.scans)
@@ -192,6 +222,8 @@ def main() -> int:
           f"({to_hold} scan(s) from stepping onto the path to HOLD)")
     print(f"  share of the 15 Hz frame (p50):                  {100 * rows['frame_share_p50']:8.2f} %")
     print(f"  scans from starting to walk to the PERSON class: {to_person}")
+    if args.closed_loop:
+        rows["closed_loop"] = closed_loop(args.closed_loop)
     if args.json:
         Path(args.json).write_text(json.dumps(rows, indent=2) + "\n")
     return 0

@@ -166,13 +166,12 @@ def _surface_m(tr: Track, x: np.ndarray, t: float, config: SensingConfig) -> flo
     return math.hypot(x[0] - p[0], x[1] - p[1]) - _radius(tr, config)
 
 
-def _approaching(tr: Track, x: np.ndarray, v: np.ndarray, t: float, config: SensingConfig,
-                 reach_m: float) -> bool:
+def _approaching(tr: Track, x: np.ndarray, t: float, config: SensingConfig, reach_m: float) -> bool:
     p = np.asarray(tr.predicted_xy(t, config.coast_s))
     rel = x[:2] - p
     dist = float(np.hypot(*rel))
     u = rel / dist if dist > 1e-6 else np.zeros(2)
-    closing = float(np.asarray(tr.velocity_xy_m_s) @ u - v[:2] @ u)
+    closing = float(np.asarray(tr.velocity_xy_m_s) @ u)  # the person's own approach, not the vehicle's
     radius = _radius(tr, config)
     if dist - radius < reach_m and closing > config.retreat_closing_m_s:
         return True
@@ -200,7 +199,7 @@ def _heading_observed(sit: Situation, config: SensingConfig) -> bool:
 def decide(state: ReactionState, sit: Situation, config: SensingConfig, profile: SafetyProfile,
            room_map: RoomMap) -> tuple[Decision, ReactionState]:
     """One tick of the reaction rules (see the module text)."""
-    t, x, v = sit.time_s, np.asarray(sit.position_m, float), np.asarray(sit.velocity_m_s, float)
+    t, x = sit.time_s, np.asarray(sit.position_m, float)
     people = [tr for tr in sit.tracks if tr.kind.person_like]
     nearest = min((_surface_m(tr, x, t, config) for tr in people), default=None)
 
@@ -220,7 +219,7 @@ def decide(state: ReactionState, sit: Situation, config: SensingConfig, profile:
     reach = profile.clearance_m + config.person_clearance_m
 
     # 2. a person coming at the vehicle
-    threats = [tr for tr in people if _approaching(tr, x, v, t, config, reach)]
+    threats = [tr for tr in people if _approaching(tr, x, t, config, reach)]
     if threats:
         tr = min(threats, key=lambda k: _surface_m(k, x, t, config))
         gap = _surface_m(tr, x, t, config)
