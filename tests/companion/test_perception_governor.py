@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from companion.perception import SensingConfig, allowed_speed_m_s, stopping_distance_m
 from companion.perception.governor import Keepout, free_distance_along
@@ -72,3 +74,15 @@ def test_inside_a_keepout_moving_out_is_free_moving_deeper_is_not():
     away = np.array([[0.0, 0.0, 1.0], [-5.0, 0.0, 1.0]])
     assert free_distance_along(away, inside).distance_m == math.inf
     assert free_distance_along(STRAIGHT, inside).distance_m == pytest.approx(0.0, abs=0.051)
+
+
+@given(st.floats(0.0, 20.0), st.floats(0.0, 1.0), st.floats(0.0, 1.0), st.floats(0.2, 5.0), st.floats(0.0, 1.0))
+def test_allowed_speed_is_the_largest_safe_speed(d, margin, delay, accel, age):
+    cfg = SensingConfig(stop_margin_m=margin, sensor_delay_s=delay / 2, control_delay_s=delay / 2,
+                        brake_accel_m_s2=accel)
+    v = allowed_speed_m_s(d, cfg, age)
+    assert v >= 0.0
+    if d <= margin:
+        assert v == 0.0
+    else:
+        assert stopping_distance_m(v, cfg, age) == pytest.approx(d, rel=1e-9, abs=1e-9)
