@@ -24,8 +24,8 @@ Also counted (not timed): the scans between a person stepping onto the path and 
 between a person starting to walk and the track being classified as a person.
 
 ``--closed-loop N`` also runs the closed-loop simulation of ``tests/companion/test_perception_closed_loop``
-(a point vehicle on a 10 m straight path at 1 m/s, a person crossing at 1.0-1.4 m/s) for seeds 0..N-1 with
-each sensor and prints the closest approaches.
+(a point vehicle on a 10 m straight path at 1 m/s, a person crossing at 1.0-1.4 m/s who sets off within
+``--start-max-s``) for seeds 0..N-1 with each sensor and prints the closest approaches.
 """
 
 from __future__ import annotations
@@ -159,14 +159,22 @@ def scans_to_person(room_map) -> int:
     return -1
 
 
-def closed_loop(n: int) -> dict[str, dict[str, float]]:
+def _loop_run(job: tuple[str, int, float]):
     from tests.companion.test_perception_closed_loop import CAMERA as LOOP_CAMERA
     from tests.companion.test_perception_closed_loop import LIDAR_360, run
 
+    name, seed, start_max_s = job
+    return run(seed, LIDAR_360 if name == "lidar360" else LOOP_CAMERA, SensingConfig(), start_max_s=start_max_s)
+
+
+def closed_loop(n: int, start_max_s: float, workers: int) -> dict[str, dict[str, float]]:
+    from multiprocessing import Pool
+
     cfg = SensingConfig()
     out = {}
-    for name, sensor in (("lidar360", LIDAR_360), ("camera87", LOOP_CAMERA)):
-        runs = [run(seed, sensor, cfg) for seed in range(n)]
+    for name in ("lidar360", "camera87"):
+        with Pool(workers) as pool:
+            runs = pool.map(_loop_run, [(name, seed, start_max_s) for seed in range(n)])
         surf = [o.min_surface_m for o in runs]
         appr = [o.min_surface_approaching_m for o in runs]
         times = [o.reached_goal_s for o in runs if o.reached_goal_s is not None]
@@ -177,7 +185,8 @@ def closed_loop(n: int) -> dict[str, dict[str, float]]:
                "time_to_goal_max_s": max(times) if times else float("nan"),
                "retreats": sum(Reaction.RETREAT in o.actions for o in runs)}
         out[name] = row
-        print(f"  closed loop {name}: {n} seeds, closest {row['min_surface_m']:.3f} m, closest while approaching "
+        print(f"  closed loop {name}, start within {start_max_s:g} s: {n} seeds, closest {row['min_surface_m']:.3f} m, "
+              f"closest while approaching "
               f"{row['min_surface_approaching_m']:.3f} m, violations {row['violations']}, reached {row['reached']}, "
               f"10 m in p50 {row['time_to_goal_p50_s']:.1f} s / max {row['time_to_goal_max_s']:.1f} s, "
               f"retreats in {row['retreats']}")
@@ -191,6 +200,8 @@ def main() -> int:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--json", default=None)
     ap.add_argument("--closed-loop", type=int, default=0, metavar="N", help="closed-loop seeds per sensor")
+    ap.add_argument("--start-max-s", type=float, default=1.5, help="closed loop: the person sets off within this")
+    ap.add_argument("--workers", type=int, default=1, help="closed loop: processes")
     args = ap.parse_args()
     room_map = load_map(args.map)
     frames = stream(room_map, args.scans)
@@ -223,7 +234,8 @@ def main() -> int:
     print(f"  share of the 15 Hz frame (p50):                  {100 * rows['frame_share_p50']:8.2f} %")
     print(f"  scans from starting to walk to the PERSON class: {to_person}")
     if args.closed_loop:
-        rows["closed_loop"] = closed_loop(args.closed_loop)
+        rows["closed_loop"] = closed_loop(args.closed_loop, args.start_max_s, args.workers)
+        rows["closed_loop_start_max_s"] = args.start_max_s
     if args.json:
         Path(args.json).write_text(json.dumps(rows, indent=2) + "\n")
     return 0
