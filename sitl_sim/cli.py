@@ -21,7 +21,9 @@ from .commander import Commander, CommanderConfig
 from .endpoint import Endpoint, Ports, UdpEndpoint
 from .faults import FaultPlan, FaultSpecError, displaced_map
 from .modes import DIALECTS
+from .sensors import options as sensing
 from .signing import SigningKeyError, load_key, signing_timestamp_now
+from .world import with_extras
 
 PROG = "sitl-sim"
 
@@ -84,6 +86,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=_nonneg, default=None, metavar="S",
                    help="exit after S simulated seconds (default: run until SIGINT/SIGTERM)")
     p.add_argument("--log-level", default="warning", choices=["debug", "info", "warning", "error"])
+    sensing.add_arguments(p)
     return p
 
 
@@ -103,6 +106,7 @@ def _main(argv: list[str] | None) -> int:
         plan = FaultPlan.parse(args.fault)
         room_map = load_map(args.map)
         dock = room_map.dock
+        world = sensing.load_world_option(args, room_map)
         key = load_key(args.signing_key) if args.signing_key else None
     except (MapError, FaultSpecError, SigningKeyError) as exc:
         sys.stderr.write(f"{PROG}: {exc}\n")
@@ -110,13 +114,14 @@ def _main(argv: list[str] | None) -> int:
     from .physics.vehicle import QuadrotorVehicle  # the physics is only needed to fly
 
     rng = np.random.default_rng(args.seed)
-    true_map = displaced_map(room_map, *plan.map_offset_m())
+    true_map = with_extras(displaced_map(room_map, *plan.map_offset_m()), world)
     vehicle = QuadrotorVehicle(room_map=true_map, start_position_m=(dock[0], dock[1], 0.0),
                                rng=np.random.default_rng(args.seed + 1))
     commander = Commander(vehicle, CommanderConfig(dialect=DIALECTS[args.dialect],
                                                    estimator_init_s=args.estimator_delay))
+    suite = sensing.build_suite(args, world, true_map, vehicle, np.random.default_rng(args.seed + 2))
     endpoint = Endpoint(commander, plan, rng, key, signing_timestamp_now() if key else 0,
-                        fault_control=args.fault_control)
+                        fault_control=args.fault_control, sensing=suite)
     ports = Ports.for_instance(args.instance)
     try:
         udp = UdpEndpoint(endpoint, ports, args.bind, args.speedup)

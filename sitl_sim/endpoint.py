@@ -54,8 +54,10 @@ class Endpoint:
 
     def __init__(self, commander: Commander, faults: FaultPlan | None = None,
                  rng: np.random.Generator | None = None, signing_key: bytes | None = None,
-                 signing_timestamp: int = 0, fault_control: bool = False) -> None:
+                 signing_timestamp: int = 0, fault_control: bool = False, sensing: Any = None) -> None:
         self.commander = commander
+        self.sensing = sensing  # sitl_sim.sensors.suite.SensorSuite: world actors and sensors (optional)
+        self._component_seq: dict[int, int] = {}
         self.fault_control = fault_control  # accept STATUSTEXT "fault:SPEC" from clients (debug hook)
         self.fault_texts_rejected = 0
         self.vehicle = commander.vehicle
@@ -183,6 +185,17 @@ class Endpoint:
             return
         self._push(self._outbox, self.now_s + self.faults.latency_s(self.now_s), link_index, data)
 
+    def send_from(self, component_id: int, link_index: int, msg: mavlink.MAVLink_message) -> None:
+        """Send as another component of this system (e.g. the sensor, 158) with its own sequence."""
+        mav = self.links[link_index].mav
+        saved = mav.srcComponent, mav.seq
+        mav.srcComponent, mav.seq = component_id, self._component_seq.get(component_id, 0)
+        try:
+            self.send(link_index, msg)
+        finally:
+            self._component_seq[component_id] = mav.seq
+            mav.srcComponent, mav.seq = saved
+
     def broadcast(self, msg: mavlink.MAVLink_message) -> None:
         for i in range(len(self.links)):
             self.send(i, msg)
@@ -200,6 +213,9 @@ class Endpoint:
         self.vehicle.step(dt_s)
         t0, self.now_s = self.now_s, self.now_s + dt_s
         self._announce_faults(t0, self.now_s)
+        if self.sensing is not None:
+            s = self.sensing
+            s.step(self.now_s, self.faults, lambda m: self.send_from(s.component_id, s.link_index, m))
         self._announce_collisions()
         for msg in self.commander.drain_broadcast():
             self.broadcast(msg)
@@ -245,7 +261,9 @@ class Endpoint:
         while self._announced_collisions < len(events):
             e = events[self._announced_collisions]
             self._announced_collisions += 1
-            self.commander.announce(SEV_WARNING, f"collision with {e.what} at {e.speed_m_s:.1f} m/s")
+            actor = e.what.split(" ", 1)[0] in ("person", "pet", "object")  # world actors: "collision person"
+            self.commander.announce(SEV_WARNING, f"collision {'' if actor else 'with '}{e.what} at "
+                                    f"{e.speed_m_s:.1f} m/s")
 
     def _stream(self) -> None:
         state = self.vehicle.state

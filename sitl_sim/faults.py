@@ -11,6 +11,9 @@ Grammar (one fault per spec; ``T`` start and ``D`` duration in simulated seconds
     noise:STD[@T[+D]]        Gaussian noise (std, m) on the reported position only
     maperr:DX,DY             true obstacles displaced by (DX, DY) m from the map the companion has
     motor:I[@T[+D]]          motor I (0..3) fails at T (for D seconds, default for ever)
+    sensor:silent[@T[+D]]    the sensor component sends nothing
+    sensor:frozen[@T[+D]]    the sensor component repeats its last messages (same time stamps)
+    sensor:noisy,STD[@T[+D]] extra Gaussian range noise (std, m) on every sensor reading
 
 Without ``@T`` a fault starts at 0; without ``+D`` it lasts for ever. Each fault announces itself with a
 STATUSTEXT "fault: ..." when it starts (and "fault: KIND ended").
@@ -30,9 +33,10 @@ import numpy as np
 
 from mission.roommap import RoomMap
 
-KINDS = ("loss", "latency", "cut", "gust", "wind", "sag", "noise", "maperr", "motor")
+KINDS = ("loss", "latency", "cut", "gust", "wind", "sag", "noise", "maperr", "motor", "sensor")
 _ARITY = {"loss": 1, "latency": 1, "cut": 1, "gust": 3, "wind": 3, "sag": 1, "noise": 1, "maperr": 2,
-          "motor": 1}
+          "motor": 1, "sensor": 2}
+SENSOR_MODES = ("silent", "frozen", "noisy")  # a sensor fault's values: (mode index, noise std m)
 
 
 class FaultSpecError(ValueError):
@@ -54,11 +58,14 @@ class Fault:
         when = f" at t={self.start_s:g}s" if self.start_s > 0 else ""
         dur = f" for {self.duration_s:g}s" if math.isfinite(self.duration_s) else ""
         unit = {"loss": "%", "latency": " ms", "cut": " s", "gust": " m/s", "wind": " m/s", "sag": " V",
-                "noise": " m", "maperr": " m", "motor": ""}[self.kind]
+                "noise": " m", "maperr": " m", "motor": "", "sensor": ""}[self.kind]
         if self.kind == "cut":
             return f"link cut{when}{dur}"
         if self.kind == "motor":
             return f"motor {int(self.values[0])} failed{when}{dur}"
+        if self.kind == "sensor":
+            mode = SENSOR_MODES[int(self.values[0])]
+            return f"sensor {mode}{f' {self.values[1]:g} m' if mode == 'noisy' else ''}{when}{dur}"
         return f"{self.kind} {v}{unit}{when}{dur}"
 
 
@@ -69,6 +76,8 @@ def parse_fault(spec: str) -> Fault:
         raise FaultSpecError(f"--fault {spec!r}: expected KIND:VALUES[@T[+D]] with KIND one of "
                              f"{', '.join(KINDS)}")
     values_text, at, when = rest.partition("@")
+    if kind == "sensor":
+        values_text = _sensor_values(spec, values_text)
     try:
         values = tuple(float(v) for v in values_text.split(","))
         start_s, duration_s = 0.0, math.inf
@@ -103,7 +112,17 @@ def parse_fault(spec: str) -> Fault:
         raise FaultSpecError(f"--fault {spec!r}: motor index is 0..3")
     if kind == "maperr" and at:
         raise FaultSpecError(f"--fault {spec!r}: maperr is static (no @T)")
+    if kind == "sensor" and values[1] < 0:
+        raise FaultSpecError(f"--fault {spec!r}: sensor noise must be >= 0")
     return Fault(kind, values, start_s, duration_s)
+
+
+def _sensor_values(spec: str, text: str) -> str:
+    """``silent`` / ``frozen`` / ``noisy,STD`` as the numbers ``MODE,STD``."""
+    mode, _, std = text.partition(",")
+    if mode not in SENSOR_MODES or (mode == "noisy") != bool(std):
+        raise FaultSpecError(f"--fault {spec!r}: expected sensor:silent, sensor:frozen or sensor:noisy,STD")
+    return f"{SENSOR_MODES.index(mode)},{std or 0}"
 
 
 @dataclass(frozen=True)
@@ -148,6 +167,15 @@ class FaultPlan:
         for f in self._active("motor", now_s):
             eff[int(f.values[0])] = 0.0
         return eff
+
+    def sensor_state(self, now_s: float) -> tuple[bool, bool, float]:
+        """(silent, frozen, extra range noise std in m) of the sensor component at ``now_s``."""
+        active = self._active("sensor", now_s)
+        if not active:
+            return False, False, 0.0
+        modes = {SENSOR_MODES[int(f.values[0])] for f in active}
+        std = math.sqrt(sum(f.values[1] ** 2 for f in active))
+        return "silent" in modes, "frozen" in modes, std
 
     def map_offset_m(self) -> tuple[float, float]:
         dx = sum(f.values[0] for f in self.faults if f.kind == "maperr")

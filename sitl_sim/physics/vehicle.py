@@ -312,6 +312,11 @@ class QuadrotorVehicle:
                     s[6], s[7], s[8], s[9] = math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw)
         self._resting = resting
 
+    def record_collision(self, what: str, speed_m_s: float) -> None:
+        """Record a contact found outside the physics (a moving actor of the SITL's world) now."""
+        self._record(what, speed_m_s, self._s)
+        self._state = None
+
     def _record(self, what: str, speed: float, s: Sequence[float]) -> None:
         self._events.append(CollisionEvent(time_s=self._time_s + self._h,
                                            position_m=np.array(s[0:3], dtype=float), what=what,

@@ -1,0 +1,162 @@
+"""Exact distances along rays to the room's walls and to vertical prisms (pure, vectorised numpy).
+
+Primitives are vertical prisms like the map's obstacles: cylinders and boxes yawed about z, from ``base``
+to ``top`` (room frame ENU, metres). A horizontal ray at height ``z`` hits a prism only if
+``base <= z <= top``. All rays against all primitives are evaluated at once, shape (rays, primitives).
+A ray starting inside a primitive has distance 0.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from mission.geometry import Box, Cylinder, FloatArray, Obstacle
+
+_TINY = 1e-12
+
+
+@dataclass(frozen=True)
+class Primitives:
+    """Structure of arrays; ``kind`` 0 = cylinder (``hx`` = radius), 1 = box (half sizes ``hx``, ``hy``)."""
+
+    kind: FloatArray
+    cx: FloatArray
+    cy: FloatArray
+    cos_yaw: FloatArray
+    sin_yaw: FloatArray
+    hx: FloatArray
+    hy: FloatArray
+    base: FloatArray
+    top: FloatArray
+
+    @staticmethod
+    def from_rows(rows: Sequence[tuple[float, ...]]) -> Primitives:
+        table = np.array(rows, dtype=float).reshape(-1, 9)
+        return Primitives(*(np.ascontiguousarray(table[:, i]) for i in range(9)))
+
+    @staticmethod
+    def from_obstacles(obstacles: Sequence[Obstacle]) -> Primitives:
+        rows = []
+        for o in obstacles:
+            if isinstance(o, Cylinder):
+                rows.append((0.0, *o.center_xy_m, 1.0, 0.0, o.radius_m, o.radius_m, o.base_m, o.top_m))
+            elif isinstance(o, Box):
+                rows.append((1.0, *o.center_xy_m, float(np.cos(o.yaw_rad)), float(np.sin(o.yaw_rad)),
+                             0.5 * o.size_xy_m[0], 0.5 * o.size_xy_m[1], o.base_m, o.top_m))
+        return Primitives.from_rows(rows)
+
+    @staticmethod
+    def cylinders(cx: FloatArray, cy: FloatArray, radius: FloatArray, base: FloatArray, top: FloatArray
+                  ) -> Primitives:
+        n = len(cx)
+        return Primitives(np.zeros(n), np.asarray(cx, float), np.asarray(cy, float), np.ones(n), np.zeros(n),
+                          np.asarray(radius, float), np.asarray(radius, float), np.asarray(base, float),
+                          np.asarray(top, float))
+
+    def __len__(self) -> int:
+        return int(self.kind.shape[0])
+
+    def concat(self, other: Primitives) -> Primitives:
+        if len(other) == 0:
+            return self
+        if len(self) == 0:
+            return other
+        return Primitives(*(np.concatenate([getattr(self, f), getattr(other, f)])
+                            for f in self.__dataclass_fields__))
+
+    def select(self, mask: np.ndarray) -> Primitives:
+        return Primitives(*(getattr(self, f)[mask] for f in self.__dataclass_fields__))
+
+
+def ray_distances(origin_xy_m: tuple[float, float], z_m: float, directions_rad: FloatArray,
+                  prims: Primitives, room_size_m: tuple[float, float, float] | None) -> FloatArray:
+    """Distance (m) along each horizontal ray to the nearest wall or primitive covering height ``z_m``.
+
+    ``directions_rad`` are room-frame angles (counter-clockwise from +x east), shape (R,). Without walls
+    (``room_size_m`` None) a ray that hits nothing has distance inf.
+    """
+    px, py = float(origin_xy_m[0]), float(origin_xy_m[1])
+    dx = np.cos(directions_rad)
+    dy = np.sin(directions_rad)
+    best = _walls(px, py, dx, dy, room_size_m)
+    covering = prims.select((prims.base <= z_m) & (z_m <= prims.top)) if len(prims) else prims
+    if len(covering) == 0:
+        return best
+    box = covering.kind > 0.5
+    if not box.all():
+        best = np.minimum(best, _cylinders(px, py, dx, dy, covering.select(~box)))
+    if box.any():
+        best = np.minimum(best, _boxes(px, py, dx, dy, covering.select(box)))
+    return best
+
+
+def _walls(px: float, py: float, dx: FloatArray, dy: FloatArray,
+           size: tuple[float, float, float] | None) -> FloatArray:
+    if size is None:
+        return np.full(dx.shape, np.inf)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tx = np.where(dx > _TINY, (size[0] - px) / dx, np.where(dx < -_TINY, -px / dx, np.inf))
+        ty = np.where(dy > _TINY, (size[1] - py) / dy, np.where(dy < -_TINY, -py / dy, np.inf))
+    return np.maximum(np.minimum(tx, ty), 0.0)
+
+
+def _cylinders(px: float, py: float, dx: FloatArray, dy: FloatArray, c: Primitives) -> FloatArray:
+    ox = px - c.cx
+    oy = py - c.cy
+    b = dx[:, None] * ox + dy[:, None] * oy  # (R, N)
+    q = ox * ox + oy * oy - c.hx * c.hx  # (N,): < 0 inside
+    disc = b * b - q
+    with np.errstate(invalid="ignore"):
+        t = -b - np.sqrt(disc)
+    t = np.where((disc >= 0.0) & (t >= 0.0), t, np.inf)
+    t = np.where(q <= 0.0, 0.0, t)
+    return t.min(axis=1)
+
+
+def _boxes(px: float, py: float, dx: FloatArray, dy: FloatArray, b: Primitives) -> FloatArray:
+    ox = px - b.cx
+    oy = py - b.cy
+    lx = b.cos_yaw * ox + b.sin_yaw * oy  # (N,) ray origin in each box's frame
+    ly = -b.sin_yaw * ox + b.cos_yaw * oy
+    ldx = dx[:, None] * b.cos_yaw + dy[:, None] * b.sin_yaw  # (R, N)
+    ldy = -dx[:, None] * b.sin_yaw + dy[:, None] * b.cos_yaw
+    ldx = np.where(np.abs(ldx) < _TINY, _TINY, ldx)
+    ldy = np.where(np.abs(ldy) < _TINY, _TINY, ldy)
+    t1x, t2x = (-b.hx - lx) / ldx, (b.hx - lx) / ldx
+    t1y, t2y = (-b.hy - ly) / ldy, (b.hy - ly) / ldy
+    near = np.maximum(np.minimum(t1x, t2x), np.minimum(t1y, t2y))
+    far = np.minimum(np.maximum(t1x, t2x), np.maximum(t1y, t2y))
+    t = np.where((near <= far) & (far >= 0.0), np.maximum(near, 0.0), np.inf)
+    return t.min(axis=1)
+
+
+def footprint_contains(x_m: float, y_m: float, prims: Primitives) -> np.ndarray:
+    """Which primitives' footprints contain the point (x, y) (boundary included), shape (N,)."""
+    ox = x_m - prims.cx
+    oy = y_m - prims.cy
+    lx = prims.cos_yaw * ox + prims.sin_yaw * oy
+    ly = -prims.sin_yaw * ox + prims.cos_yaw * oy
+    in_box = (np.abs(lx) <= prims.hx) & (np.abs(ly) <= prims.hy)
+    in_cyl = ox * ox + oy * oy <= prims.hx * prims.hx
+    return np.where(prims.kind > 0.5, in_box, in_cyl)
+
+
+def vertical_distances(position_m: tuple[float, float, float], prims: Primitives,
+                       ceiling_m: float | None) -> tuple[float, float]:
+    """(down, up) distances (m) from ``position_m`` to the floor or the top of what lies below, and to
+    the ceiling or the base of what lies above (inf up without a ceiling)."""
+    x, y, z = (float(c) for c in position_m)
+    floor = 0.0
+    roof = ceiling_m if ceiling_m is not None else np.inf
+    if len(prims):
+        over = footprint_contains(x, y, prims)
+        tops = prims.top[over & (prims.top <= z)]
+        bases = prims.base[over & (prims.base >= z)]
+        if tops.size:
+            floor = max(floor, float(tops.max()))
+        if bases.size:
+            roof = min(roof, float(bases.min()))
+    return max(z - floor, 0.0), max(float(roof) - z, 0.0)
