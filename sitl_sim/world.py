@@ -23,17 +23,17 @@ file, key path, value), like the map loader.
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass, field
 from enum import Enum
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import yaml
 
 from mission.errors import MapError
-from mission.geometry import Box, FloatArray, Obstacle
+from mission.geometry import Box, Obstacle
 from mission.roommap import RoomMap, parse_map
 
 _TOP_KEYS = {"name", "description", "map", "obstacles", "actors"}
@@ -68,31 +68,35 @@ class Actor:
     start_s: float = 0.0
     pauses: tuple[Pause, ...] = ()
     loop: bool = False
-    _knot_t: FloatArray = field(init=False, repr=False, compare=False)
-    _knot_x: FloatArray = field(init=False, repr=False, compare=False)
-    _knot_y: FloatArray = field(init=False, repr=False, compare=False)
+    _knot_t: tuple[float, ...] = field(init=False, repr=False, compare=False)
+    _knots: tuple[tuple[float, float], ...] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         t, pts = _timeline(self.path_xy_m, self.speed_m_s, self.pauses, self.loop)
-        object.__setattr__(self, "_knot_t", t)
-        object.__setattr__(self, "_knot_x", np.array([p[0] for p in pts], dtype=float))
-        object.__setattr__(self, "_knot_y", np.array([p[1] for p in pts], dtype=float))
+        object.__setattr__(self, "_knot_t", tuple(t))
+        object.__setattr__(self, "_knots", tuple(pts))
 
     @property
     def period_s(self) -> float:
         """Duration of one walk (one way without ``loop``, there and back with it), pauses included."""
-        return float(self._knot_t[-1])
+        return self._knot_t[-1]
 
     def position_xy_m(self, time_s: float) -> tuple[float, float]:
         """Room-frame (x, y) in metres at simulated time ``time_s`` (seconds from the SITL's start)."""
         tau = time_s - self.start_s
-        if tau <= 0.0 or len(self._knot_t) == 1:
-            return float(self._knot_x[0]), float(self._knot_y[0])
-        period = self.period_s
-        if self.loop and period > 0.0:
+        knots, times = self._knots, self._knot_t
+        period = times[-1]
+        if tau <= 0.0 or period <= 0.0:
+            return knots[0]
+        if self.loop:
             tau = math.fmod(tau, period)
-        return float(np.interp(tau, self._knot_t, self._knot_x)), float(np.interp(tau, self._knot_t,
-                                                                                   self._knot_y))
+        elif tau >= period:
+            return knots[-1]
+        i = bisect.bisect_right(times, tau)  # times[i - 1] <= tau < times[i]
+        t0, t1 = times[i - 1], times[i]
+        (x0, y0), (x1, y1) = knots[i - 1], knots[i]
+        f = (tau - t0) / (t1 - t0) if t1 > t0 else 1.0
+        return x0 + f * (x1 - x0), y0 + f * (y1 - y0)
 
     def velocity_xy_m_s(self, time_s: float, dt_s: float = 1e-3) -> tuple[float, float]:
         """Room-frame velocity (m/s) at ``time_s`` (backward difference over ``dt_s``)."""
@@ -102,7 +106,7 @@ class Actor:
 
 
 def _timeline(path: tuple[tuple[float, float], ...], speed_m_s: float, pauses: tuple[Pause, ...],
-              loop: bool) -> tuple[FloatArray, list[tuple[float, float]]]:
+              loop: bool) -> tuple[list[float], list[tuple[float, float]]]:
     """Knot times (s from ``start_s``) and positions of one walk; linear in between."""
     wait = [0.0] * len(path)
     for p in pauses:
@@ -124,7 +128,7 @@ def _timeline(path: tuple[tuple[float, float], ...], speed_m_s: float, pauses: t
             t += wait[i]
             times.append(t)
             points.append(path[i])
-    return np.array(times, dtype=float), points
+    return times, points
 
 
 @dataclass(frozen=True)

@@ -78,19 +78,52 @@ def ray_distances(origin_xy_m: tuple[float, float], z_m: float, directions_rad: 
     ``directions_rad`` are room-frame angles (counter-clockwise from +x east), shape (R,). Without walls
     (``room_size_m`` None) a ray that hits nothing has distance inf.
     """
-    px, py = float(origin_xy_m[0]), float(origin_xy_m[1])
-    dx = np.cos(directions_rad)
-    dy = np.sin(directions_rad)
-    best = _walls(px, py, dx, dy, room_size_m)
-    covering = prims.select((prims.base <= z_m) & (z_m <= prims.top)) if len(prims) else prims
-    if len(covering) == 0:
+    return Scene(prims, room_size_m).cast(origin_xy_m, z_m, directions_rad)
+
+
+class Scene:
+    """Static primitives split into cylinders and boxes once, with the subset covering a height cached,
+    so a scan costs a few numpy operations on (rays, primitives) arrays; moving cylinders (actors) are
+    passed to :meth:`cast` as arrays."""
+
+    def __init__(self, prims: Primitives, room_size_m: tuple[float, float, float] | None) -> None:
+        self.room_size_m = room_size_m
+        box = prims.kind > 0.5 if len(prims) else np.zeros(0, dtype=bool)
+        self.cylinders = prims.select(~box)
+        self.boxes = prims.select(box)
+        self._cache: dict[bytes, tuple[Primitives, Primitives]] = {}
+
+    def _covering(self, z_m: float) -> tuple[Primitives, Primitives]:
+        c, b = self.cylinders, self.boxes
+        mc = (c.base <= z_m) & (z_m <= c.top)
+        mb = (b.base <= z_m) & (z_m <= b.top)
+        key = mc.tobytes() + b"|" + mb.tobytes()
+        hit = self._cache.get(key)
+        if hit is None:
+            if len(self._cache) > 64:
+                self._cache.clear()
+            hit = self._cache[key] = (c.select(mc), b.select(mb))
+        return hit
+
+    def cast(self, origin_xy_m: tuple[float, float], z_m: float, directions_rad: FloatArray,
+             moving: tuple[FloatArray, FloatArray, FloatArray, FloatArray] | None = None) -> FloatArray:
+        """Distances (m) of horizontal rays at height ``z_m``; ``moving`` = (cx, cy, radius, top) of
+        cylinders standing on the floor (actors)."""
+        px, py = float(origin_xy_m[0]), float(origin_xy_m[1])
+        dx = np.cos(directions_rad)
+        dy = np.sin(directions_rad)
+        best = _walls(px, py, dx, dy, self.room_size_m)
+        cyl, box = self._covering(z_m)
+        if len(cyl):
+            best = np.minimum(best, _cylinders(px, py, dx, dy, cyl.cx, cyl.cy, cyl.hx))
+        if moving is not None and len(moving[0]):
+            cx, cy, r, top = moving
+            up = (top >= z_m) & (z_m >= 0.0)
+            if up.any():
+                best = np.minimum(best, _cylinders(px, py, dx, dy, cx[up], cy[up], r[up]))
+        if len(box):
+            best = np.minimum(best, _boxes(px, py, dx, dy, box))
         return best
-    box = covering.kind > 0.5
-    if not box.all():
-        best = np.minimum(best, _cylinders(px, py, dx, dy, covering.select(~box)))
-    if box.any():
-        best = np.minimum(best, _boxes(px, py, dx, dy, covering.select(box)))
-    return best
 
 
 def _walls(px: float, py: float, dx: FloatArray, dy: FloatArray,
@@ -103,11 +136,12 @@ def _walls(px: float, py: float, dx: FloatArray, dy: FloatArray,
     return np.maximum(np.minimum(tx, ty), 0.0)
 
 
-def _cylinders(px: float, py: float, dx: FloatArray, dy: FloatArray, c: Primitives) -> FloatArray:
-    ox = px - c.cx
-    oy = py - c.cy
+def _cylinders(px: float, py: float, dx: FloatArray, dy: FloatArray, cx: FloatArray, cy: FloatArray,
+               radius: FloatArray) -> FloatArray:
+    ox = px - cx
+    oy = py - cy
     b = dx[:, None] * ox + dy[:, None] * oy  # (R, N)
-    q = ox * ox + oy * oy - c.hx * c.hx  # (N,): < 0 inside
+    q = ox * ox + oy * oy - radius * radius  # (N,): < 0 inside
     disc = b * b - q
     with np.errstate(invalid="ignore"):
         t = -b - np.sqrt(disc)
@@ -123,10 +157,12 @@ def _boxes(px: float, py: float, dx: FloatArray, dy: FloatArray, b: Primitives) 
     ly = -b.sin_yaw * ox + b.cos_yaw * oy
     ldx = dx[:, None] * b.cos_yaw + dy[:, None] * b.sin_yaw  # (R, N)
     ldy = -dx[:, None] * b.sin_yaw + dy[:, None] * b.cos_yaw
-    ldx = np.where(np.abs(ldx) < _TINY, _TINY, ldx)
-    ldy = np.where(np.abs(ldy) < _TINY, _TINY, ldy)
-    t1x, t2x = (-b.hx - lx) / ldx, (b.hx - lx) / ldx
-    t1y, t2y = (-b.hy - ly) / ldy, (b.hy - ly) / ldy
+    ldx[np.abs(ldx) < _TINY] = _TINY
+    ldy[np.abs(ldy) < _TINY] = _TINY
+    inv_x = 1.0 / ldx
+    inv_y = 1.0 / ldy
+    t1x, t2x = (-b.hx - lx) * inv_x, (b.hx - lx) * inv_x
+    t1y, t2y = (-b.hy - ly) * inv_y, (b.hy - ly) * inv_y
     near = np.maximum(np.minimum(t1x, t2x), np.minimum(t1y, t2y))
     far = np.minimum(np.maximum(t1x, t2x), np.maximum(t1y, t2y))
     t = np.where((near <= far) & (far >= 0.0), np.maximum(near, 0.0), np.inf)

@@ -24,9 +24,10 @@ from mission.roommap import RoomMap
 from ..world import World
 from . import model
 from .model import MAV_COMP_ID_PERIPHERAL, ProximityConfig, RangefinderConfig
-from .raycast import Primitives, ray_distances, vertical_distances
+from .raycast import Primitives, Scene, vertical_distances
 
 RELEASE_M = 0.02  # a contact episode ends this far clear of the actor
+CONTACT_PERIOD_S = 0.02  # actor contacts are checked at 50 Hz of simulated time (a walker moves 2 cm)
 
 
 class _Vehicle(Protocol):
@@ -53,6 +54,10 @@ class SensorSuite:
         self.link_index = link_index
         self.room_size_m = tuple(float(s) for s in true_map.size_m)
         self.static = Primitives.from_obstacles(true_map.obstacles)
+        self.scene = Scene(self.static, self.room_size_m)  # type: ignore[arg-type]
+        self._actor_r = np.array([a.radius_m for a in world.actors], dtype=float)
+        self._actor_top = np.array([a.height_m for a in world.actors], dtype=float)
+        self._next_contact_s = 0.0
         self._actor_names = world.actor_names()
         self._radius_m = float(vehicle.params.radius_m)
         self._in_contact: set[int] = set()
@@ -66,25 +71,27 @@ class SensorSuite:
     # -- geometry ------------------------------------------------------------------------------------
     def actor_primitives(self, time_s: float) -> Primitives:
         """The actors at ``time_s`` as cylinders from the floor."""
-        actors = self.world.actors
-        if not actors:
-            return Primitives.from_rows([])
-        xy = np.array([a.position_xy_m(time_s) for a in actors], dtype=float)
-        return Primitives.cylinders(xy[:, 0], xy[:, 1], np.array([a.radius_m for a in actors]),
-                                    np.zeros(len(actors)), np.array([a.height_m for a in actors]))
+        xy = self._actor_xy(time_s)
+        return Primitives.cylinders(xy[:, 0], xy[:, 1], self._actor_r, np.zeros(len(xy)), self._actor_top)
+
+    def _actor_xy(self, time_s: float) -> np.ndarray:
+        return np.array([a.position_xy_m(time_s) for a in self.world.actors], dtype=float).reshape(-1, 2)
 
     def true_scan_m(self, time_s: float, position_m: tuple[float, float, float], yaw_rad: float) -> np.ndarray:
         """True distances (m) of the 72 proximity rays at ``time_s`` (walls, obstacles, extras, actors)."""
         assert self.proximity is not None
-        prims = self.static.concat(self.actor_primitives(time_s))
         directions = model.ray_directions_rad(self.proximity, yaw_rad)
-        return ray_distances((position_m[0], position_m[1]), position_m[2], directions, prims,
-                             self.room_size_m)  # type: ignore[arg-type]
+        moving = None
+        if self.world.actors:
+            xy = self._actor_xy(time_s)
+            moving = (xy[:, 0], xy[:, 1], self._actor_r, self._actor_top)
+        return self.scene.cast((position_m[0], position_m[1]), position_m[2], directions, moving)
 
     # -- the step ------------------------------------------------------------------------------------
     def step(self, now_s: float, faults: Any, send: Any) -> None:
         """One endpoint step at simulated time ``now_s``; ``send(msg)`` queues a message on the link."""
-        if self.world.actors:
+        if self.world.actors and now_s >= self._next_contact_s:
+            self._next_contact_s = max(self._next_contact_s + CONTACT_PERIOD_S, now_s)
             self._contacts(now_s)
         silent, frozen, extra_std = faults.sensor_state(now_s)
         if self.proximity is not None and now_s >= self._next_scan_s:
