@@ -132,7 +132,7 @@ def _main(argv: list[str] | None) -> int:
     udp.install_signal_handlers()
     sys.stderr.write(f"{PROG}: ready, API udp {args.bind}:{ports.api_bind} -> {ports.api_peer}, GCS udp "
                      f"{args.bind}:{ports.gcs_bind} -> {ports.gcs_peer} ({args.dialect}, speedup "
-                     f"{args.speedup:g}{', signed' if key else ''})\n")
+                     f"{args.speedup:g}{', signed' if key else ''}){'; ' + suite.describe() if suite else ''}\n")
     sys.stderr.flush()
     udp.run(args.duration)
     logging.getLogger(__name__).info("stats %s", endpoint.stats())

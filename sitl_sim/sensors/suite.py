@@ -68,6 +68,16 @@ class SensorSuite:
         self._last_ranges: list[mavlink.MAVLink_message] = []
         self.sent = 0
 
+    def describe(self) -> str:
+        """One line for the SITL's ready message."""
+        parts = [f"world {self.world.name or '-'}: {len(self.world.obstacles)} extra obstacles, "
+                 f"{len(self.world.actors)} actors"]
+        if self.proximity is not None:
+            parts.append(f"{self.proximity.kind.value} {self.proximity.rate_hz:g} Hz")
+        if self.rangefinder is not None:
+            parts.append("rangefinder down" + ("+up" if self.rangefinder.up else ""))
+        return "; ".join(parts) + f" (component {self.component_id})"
+
     # -- geometry ------------------------------------------------------------------------------------
     def actor_primitives(self, time_s: float) -> Primitives:
         """The actors at ``time_s`` as cylinders from the floor."""

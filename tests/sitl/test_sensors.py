@@ -4,6 +4,7 @@ suite inside an in-memory endpoint (real physics, pipes instead of sockets)."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -161,3 +162,26 @@ def test_actor_contact_is_a_collision_counted_once_per_episode() -> None:
     c.run(4.0)  # back through the vehicle: a second episode
     assert len(c.ep.vehicle.collision_events) == 2 and c.ep.stats()["collisions"] == 2
     assert c.ep.vehicle.state.collisions == 2
+
+
+def test_options_default_to_no_sensors_without_a_world_and_name_extra_obstacles(tmp_path: Path) -> None:
+    from sitl_sim.cli import build_parser
+    from sitl_sim.physics.vehicle import QuadrotorVehicle
+    from sitl_sim.sensors import options
+
+    room = load_map(OPEN_ROOM)
+    plain = build_parser().parse_args(["--map", str(OPEN_ROOM)])
+    vehicle = QuadrotorVehicle(room_map=room)
+    assert options.build_suite(plain, World(), room, vehicle, np.random.default_rng(0)) is None
+    path = tmp_path / "w.yaml"  # a box whose west face is 0.1 m from the resting vehicle's centre
+    path.write_text("obstacles:\n  - {shape: box, center: [2.3, 2.0], size: [0.4, 0.4], height: 0.5}\n")
+    args = build_parser().parse_args(["--map", str(OPEN_ROOM), "--world", str(path), "--rangefinder", "down+up"])
+    world = options.load_world_option(args, room)
+    true_map = with_extras(room, world)
+    vehicle = QuadrotorVehicle(room_map=true_map, start_position_m=(2.0, 2.0, 0.0))
+    suite = options.build_suite(args, world, true_map, vehicle, np.random.default_rng(0))
+    assert suite is not None and suite.proximity == ProximityConfig.depth()
+    assert suite.rangefinder == RangefinderConfig(up=True)
+    assert vehicle.world.names == ["obstacles[0] (cylinder)", "extra[0] (box)"]
+    vehicle.step(0.01)
+    assert [e.what for e in vehicle.collision_events] == ["extra[0] (box)"]
