@@ -57,7 +57,6 @@ class Endpoint:
                  signing_timestamp: int = 0, fault_control: bool = False, sensing: Any = None) -> None:
         self.commander = commander
         self.sensing = sensing  # sitl_sim.sensors.suite.SensorSuite: world actors and sensors (optional)
-        self._component_seq: dict[int, int] = {}
         self.fault_control = fault_control  # accept STATUSTEXT "fault:SPEC" from clients (debug hook)
         self.fault_texts_rejected = 0
         self.vehicle = commander.vehicle
@@ -185,17 +184,6 @@ class Endpoint:
             return
         self._push(self._outbox, self.now_s + self.faults.latency_s(self.now_s), link_index, data)
 
-    def send_from(self, component_id: int, link_index: int, msg: mavlink.MAVLink_message) -> None:
-        """Send as another component of this system (e.g. the sensor, 158) with its own sequence."""
-        mav = self.links[link_index].mav
-        saved = mav.srcComponent, mav.seq
-        mav.srcComponent, mav.seq = component_id, self._component_seq.get(component_id, 0)
-        try:
-            self.send(link_index, msg)
-        finally:
-            self._component_seq[component_id] = mav.seq
-            mav.srcComponent, mav.seq = saved
-
     def broadcast(self, msg: mavlink.MAVLink_message) -> None:
         for i in range(len(self.links)):
             self.send(i, msg)
@@ -214,8 +202,7 @@ class Endpoint:
         t0, self.now_s = self.now_s, self.now_s + dt_s
         self._announce_faults(t0, self.now_s)
         if self.sensing is not None:
-            s = self.sensing
-            s.step(self.now_s, self.faults, lambda m: self.send_from(s.component_id, s.link_index, m))
+            self.sensing.step(self)
         self._announce_collisions()
         for msg in self.commander.drain_broadcast():
             self.broadcast(msg)

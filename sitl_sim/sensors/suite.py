@@ -67,6 +67,7 @@ class SensorSuite:
         self._last_scan: mavlink.MAVLink_message | None = None
         self._last_ranges: list[mavlink.MAVLink_message] = []
         self.sent = 0
+        self._seq = 0
 
     def describe(self) -> str:
         """One line for the SITL's ready message."""
@@ -98,8 +99,10 @@ class SensorSuite:
         return self.scene.cast((position_m[0], position_m[1]), position_m[2], directions, moving)
 
     # -- the step ------------------------------------------------------------------------------------
-    def step(self, now_s: float, faults: Any, send: Any) -> None:
-        """One endpoint step at simulated time ``now_s``; ``send(msg)`` queues a message on the link."""
+    def step(self, endpoint: Any) -> None:
+        """One step of ``endpoint`` (a :class:`~sitl_sim.endpoint.Endpoint`) at its ``now_s``."""
+        now_s = endpoint.now_s
+        faults = endpoint.faults
         if self.world.actors and now_s >= self._next_contact_s:
             self._next_contact_s = max(self._next_contact_s + CONTACT_PERIOD_S, now_s)
             self._contacts(now_s)
@@ -119,8 +122,19 @@ class SensorSuite:
                 for m in msgs:
                     self._queue.append((now_s + self.rangefinder.latency_s, m))
         while self._queue and self._queue[0][0] <= now_s + 1e-9:
-            send(self._queue.popleft()[1])
+            self._send(endpoint, self._queue.popleft()[1])
             self.sent += 1
+
+    def _send(self, endpoint: Any, msg: mavlink.MAVLink_message) -> None:
+        """Send on the endpoint's link as component ``component_id``, with this component's own sequence."""
+        mav = endpoint.links[self.link_index].mav
+        saved = mav.srcComponent, mav.seq
+        mav.srcComponent, mav.seq = self.component_id, self._seq
+        try:
+            endpoint.send(self.link_index, msg)
+        finally:
+            self._seq = mav.seq
+            mav.srcComponent, mav.seq = saved
 
     def _scan(self, now_s: float, extra_std: float) -> mavlink.MAVLink_message:
         assert self.proximity is not None
