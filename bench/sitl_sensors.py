@@ -55,17 +55,28 @@ def hovering(map_path: str, world: World, sensor: str | None) -> Endpoint:
     return ep
 
 
-def measure(seconds: float, map_path: str, world: World, sensor: str | None) -> tuple[float, float]:
-    """(CPU s per simulated s, sensor messages per simulated s)."""
+def measure(seconds: float, map_path: str, world: World, sensor: str | None) -> tuple[float, float, float]:
+    """(CPU s per simulated s of the endpoint, of the sensor suite's steps alone, sensor messages per s)."""
     ep = hovering(map_path, world, sensor)
-    sent0 = ep.sensing.sent if ep.sensing is not None else 0
+    suite = ep.sensing
+    inside = [0.0]
+    if suite is not None:
+        step = suite.step
+
+        def timed(endpoint: Endpoint) -> None:
+            t = time.process_time()
+            step(endpoint)
+            inside[0] += time.process_time() - t
+
+        suite.step = timed  # type: ignore[method-assign]
+    sent0 = suite.sent if suite is not None else 0
     t0 = time.process_time()
     for _ in range(int(seconds / FRAME_S)):
         ep.step(FRAME_S)
         ep.take_outgoing()
     cpu = time.process_time() - t0
-    sent = (ep.sensing.sent - sent0) if ep.sensing is not None else 0
-    return cpu / seconds, sent / seconds
+    sent = (suite.sent - sent0) if suite is not None else 0
+    return cpu / seconds, inside[0] / seconds, sent / seconds
 
 
 def scan_cost_us(map_path: str, world: World, sensor: str, n: int = 2000) -> tuple[float, int]:
@@ -92,15 +103,22 @@ def main() -> int:
     ap.add_argument("--repeat", type=int, default=3, help="best of N runs per row (default 3)")
     args = ap.parse_args()
     world = load_world(args.world, load_map(args.map))
-    rows = [("endpoint, no sensors", World(), None), ("endpoint + world + depth 15 Hz + rangefinders", world, "depth"),
+    rows = [("endpoint, no sensors", World(), None),
+            ("endpoint + world + depth 15 Hz + rangefinders", world, "depth"),
             ("endpoint + world + lidar360 10 Hz + rangefinders", world, "lidar360")]
-    results = [(name, *min(measure(args.seconds, args.map, w, s) for _ in range(args.repeat))) for name, w, s in rows]
+    runs: list[list[tuple[float, float, float]]] = [[] for _ in rows]
+    for _ in range(args.repeat):  # rows interleaved, so a change of the machine's load hits them all
+        for k, (_, w, s) in enumerate(rows):
+            runs[k].append(measure(args.seconds, args.map, w, s))
+    results = [(name, *min(r)) for (name, _, _), r in zip(rows, runs, strict=True)]
     print(f"sitl_sim sensors benchmark: {args.seconds:g} simulated s per row (best of {args.repeat}), hover, "
           f"one core, world {Path(args.world).name}")
-    print(f"{'configuration':50s} {'CPU ms/sim s':>12s} {'vs none':>8s} {'max speedup':>11s} {'sensor msgs/s':>13s}")
+    print(f"{'configuration':50s} {'CPU ms/sim s':>12s} {'vs none':>8s} {'max speedup':>11s} "
+          f"{'suite ms/sim s':>14s} {'sensor msgs/s':>13s}")
     base = results[0][1]
-    for name, cpu, msgs in results:
-        print(f"{name:50s} {cpu * 1e3:12.1f} {cpu / base:7.2f}x {1.0 / cpu:10.0f}x {msgs:13.1f}")
+    for name, cpu, suite_cpu, msgs in results:
+        print(f"{name:50s} {cpu * 1e3:12.1f} {cpu / base:7.2f}x {1.0 / cpu:10.0f}x {suite_cpu * 1e3:14.1f} "
+              f"{msgs:13.1f}")
     for sensor in ("depth", "lidar360"):
         us, n = scan_cost_us(args.map, world, sensor)
         print(f"one {sensor} scan (72 rays x {n} primitives): {us:.0f} us")

@@ -87,11 +87,6 @@ class RangefinderConfig:
     latency_s: float = 0.02
 
 
-def ray_directions_rad(config: ProximityConfig, yaw_rad: float) -> FloatArray:
-    """Room-frame ray angles (counter-clockwise from +x) for a vehicle at ENU yaw ``yaw_rad``."""
-    return yaw_rad - np.radians(config.bin_angles_deg())
-
-
 def quantise_scan(config: ProximityConfig, true_m: FloatArray, rng: np.random.Generator,
                   extra_noise_std_m: float = 0.0) -> np.ndarray:
     """72 uint16 centimetre readings from true distances (m): noise, dropouts, the range limits."""

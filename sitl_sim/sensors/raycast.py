@@ -130,9 +130,11 @@ def _walls(px: float, py: float, dx: FloatArray, dy: FloatArray,
            size: tuple[float, float, float] | None) -> FloatArray:
     if size is None:
         return np.full(dx.shape, np.inf)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        tx = np.where(dx > _TINY, (size[0] - px) / dx, np.where(dx < -_TINY, -px / dx, np.inf))
-        ty = np.where(dy > _TINY, (size[1] - py) / dy, np.where(dy < -_TINY, -py / dy, np.inf))
+    # a direction component below _TINY becomes +_TINY: its wall lies "beyond" 1e12 m, never the nearest
+    sx = np.where(np.abs(dx) < _TINY, _TINY, dx)
+    sy = np.where(np.abs(dy) < _TINY, _TINY, dy)
+    tx = np.where(sx > 0.0, size[0] - px, -px) / sx
+    ty = np.where(sy > 0.0, size[1] - py, -py) / sy
     return np.maximum(np.minimum(tx, ty), 0.0)
 
 

@@ -58,6 +58,7 @@ class SensorSuite:
         self._actor_r = np.array([a.radius_m for a in world.actors], dtype=float)
         self._actor_top = np.array([a.height_m for a in world.actors], dtype=float)
         self._next_contact_s = 0.0
+        self._bin_angles_rad = np.radians(proximity.bin_angles_deg()) if proximity is not None else np.zeros(0)
         self._actor_names = world.actor_names()
         self._radius_m = float(vehicle.params.radius_m)
         self._in_contact: set[int] = set()
@@ -80,23 +81,28 @@ class SensorSuite:
         return "; ".join(parts) + f" (component {self.component_id})"
 
     # -- geometry ------------------------------------------------------------------------------------
-    def actor_primitives(self, time_s: float) -> Primitives:
-        """The actors at ``time_s`` as cylinders from the floor."""
-        xy = self._actor_xy(time_s)
-        return Primitives.cylinders(xy[:, 0], xy[:, 1], self._actor_r, np.zeros(len(xy)), self._actor_top)
-
     def _actor_xy(self, time_s: float) -> np.ndarray:
         return np.array([a.position_xy_m(time_s) for a in self.world.actors], dtype=float).reshape(-1, 2)
 
     def true_scan_m(self, time_s: float, position_m: tuple[float, float, float], yaw_rad: float) -> np.ndarray:
         """True distances (m) of the 72 proximity rays at ``time_s`` (walls, obstacles, extras, actors)."""
         assert self.proximity is not None
-        directions = model.ray_directions_rad(self.proximity, yaw_rad)
+        directions = yaw_rad - self._bin_angles_rad
         moving = None
         if self.world.actors:
             xy = self._actor_xy(time_s)
             moving = (xy[:, 0], xy[:, 1], self._actor_r, self._actor_top)
         return self.scene.cast((position_m[0], position_m[1]), position_m[2], directions, moving)
+
+    def true_ranges_m(self, time_s: float, position_m: tuple[float, float, float]) -> tuple[float, float]:
+        """True (down, up) rangefinder distances (m) at ``time_s``: floor/ceiling, obstacles, actors."""
+        x, y, z = position_m
+        down, up = vertical_distances(position_m, self.static, self.room_size_m[2])
+        for a in self.world.actors:  # standing on the floor: only their tops can lie below the vehicle
+            ax, ay = a.position_xy_m(time_s)
+            if (x - ax) ** 2 + (y - ay) ** 2 <= a.radius_m ** 2 and a.height_m <= z:
+                down = min(down, z - a.height_m)
+        return down, up
 
     # -- the step ------------------------------------------------------------------------------------
     def step(self, endpoint: Any) -> None:
@@ -148,8 +154,7 @@ class SensorSuite:
         assert self.rangefinder is not None
         cfg = self.rangefinder
         p = self.vehicle.state.position_m
-        prims = self.static.concat(self.actor_primitives(now_s))
-        down, up = vertical_distances((float(p[0]), float(p[1]), float(p[2])), prims, self.room_size_m[2])
+        down, up = self.true_ranges_m(now_s, (float(p[0]), float(p[1]), float(p[2])))
         out = [model.distance_sensor(cfg, now_s, model.quantise_range(cfg, down, self.rng, extra_std), False)]
         if cfg.up:
             out.append(model.distance_sensor(cfg, now_s, model.quantise_range(cfg, up, self.rng, extra_std),

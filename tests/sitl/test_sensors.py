@@ -81,6 +81,14 @@ def test_rangefinder_distances_down_and_up() -> None:
     assert vertical_distances((6.0, 3.0, 1.5), prims, 3.0) == pytest.approx((1.5, 1.5))
 
 
+def test_rangefinder_sees_an_actor_passing_below() -> None:
+    world = World(actors=(Actor(ActorKind.PET, 0.2, 0.4, ((1.0, 2.0), (3.0, 2.0)), speed_m_s=1.0),))
+    suite = _suite(world, rangefinder=RangefinderConfig())
+    assert suite.true_ranges_m(0.0, (2.0, 2.0, 1.0)) == pytest.approx((1.0, 2.0))  # the pet 1 m away
+    assert suite.true_ranges_m(1.0, (2.0, 2.0, 1.0)) == pytest.approx((0.6, 2.0))  # right below
+    assert suite.true_ranges_m(1.0, (2.0, 2.0, 0.3)) == pytest.approx((0.3, 2.7))  # lower than its top
+
+
 def test_quantise_scan_range_limits_dropouts_and_fov() -> None:
     cfg = ProximityConfig.depth(noise_std_m=0.0, dropout=0.0)
     true_m = np.full(72, 3.217)
