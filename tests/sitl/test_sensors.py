@@ -193,3 +193,14 @@ def test_options_default_to_no_sensors_without_a_world_and_name_extra_obstacles(
     assert vehicle.world.names == ["obstacles[0] (cylinder)", "extra[0] (box)"]
     vehicle.step(0.01)
     assert [e.what for e in vehicle.collision_events] == ["extra[0] (box)"]
+
+
+def test_sensor_messages_are_signed_when_the_link_signs() -> None:
+    key = bytes(range(32))
+    ep = make_endpoint(signing_key=key)
+    ep.sensing = SensorSuite(World(), load_map(OPEN_ROOM), ep.vehicle, np.random.default_rng(0),  # type: ignore[arg-type]
+                             ProximityConfig.depth())
+    c = PipeClient(ep, key=key)
+    c.run(0.5)
+    assert len(c.of_type("OBSTACLE_DISTANCE")) >= 6
+    assert c.mav.signing.unsigned_count == 0 and c.mav.signing.badsig_count == 0
