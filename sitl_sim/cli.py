@@ -22,7 +22,9 @@ from .commander import Commander, CommanderConfig
 from .endpoint import Endpoint, Ports, UdpEndpoint
 from .faults import FaultPlan, FaultSpecError, displaced_map
 from .modes import DIALECTS
+from .sensors import options as sensing
 from .signing import SigningKeyError, load_key, signing_timestamp_now
+from .world import with_extras
 
 PROG = "sitl-sim"
 
@@ -99,6 +101,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=_nonneg, default=None, metavar="S",
                    help="exit after S simulated seconds (default: run until SIGINT/SIGTERM)")
     p.add_argument("--log-level", default="warning", choices=["debug", "info", "warning", "error"])
+    sensing.add_arguments(p)
     return p
 
 
@@ -119,6 +122,7 @@ def _main(argv: list[str] | None) -> int:
         room_map = load_map(args.map)
         vehicle_model = load_vehicle(args.vehicle)
         dock = room_map.dock
+        world = sensing.load_world_option(args, room_map)
         key = load_key(args.signing_key) if args.signing_key else None
     except (MapError, FaultSpecError, SigningKeyError) as exc:
         sys.stderr.write(f"{PROG}: {exc}\n")
@@ -127,14 +131,15 @@ def _main(argv: list[str] | None) -> int:
     from .physics.vehicle import QuadrotorVehicle
 
     rng = np.random.default_rng(args.seed)
-    true_map = displaced_map(room_map, *plan.map_offset_m())
+    true_map = with_extras(displaced_map(room_map, *plan.map_offset_m()), world)
     vehicle = QuadrotorVehicle(params=QuadrotorParams.from_vehicle(vehicle_model, args.battery),
                                room_map=true_map, start_position_m=(dock[0], dock[1], 0.0),
                                rng=np.random.default_rng(args.seed + 1))
     commander = Commander(vehicle, CommanderConfig(dialect=DIALECTS[args.dialect],
                                                    estimator_init_s=args.estimator_delay))
+    suite = sensing.build_suite(args, world, true_map, vehicle, np.random.default_rng(args.seed + 2))
     endpoint = Endpoint(commander, plan, rng, key, signing_timestamp_now() if key else 0,
-                        fault_control=args.fault_control)
+                        fault_control=args.fault_control, sensing=suite)
     ports = Ports.for_instance(args.instance)
     try:
         udp = UdpEndpoint(endpoint, ports, args.bind, args.speedup)
@@ -145,7 +150,7 @@ def _main(argv: list[str] | None) -> int:
     udp.install_signal_handlers()
     sys.stderr.write(f"{PROG}: ready, API udp {args.bind}:{ports.api_bind} -> {ports.api_peer}, GCS udp "
                      f"{args.bind}:{ports.gcs_bind} -> {ports.gcs_peer} ({args.dialect}, speedup "
-                     f"{args.speedup:g}{', signed' if key else ''})\n")
+                     f"{args.speedup:g}{', signed' if key else ''}){'; ' + suite.describe() if suite else ''}\n")
     sys.stderr.flush()
     udp.run(args.duration)
     logging.getLogger(__name__).info("stats %s", endpoint.stats())

@@ -54,8 +54,9 @@ class Endpoint:
 
     def __init__(self, commander: Commander, faults: FaultPlan | None = None,
                  rng: np.random.Generator | None = None, signing_key: bytes | None = None,
-                 signing_timestamp: int = 0, fault_control: bool = False) -> None:
+                 signing_timestamp: int = 0, fault_control: bool = False, sensing: Any = None) -> None:
         self.commander = commander
+        self.sensing = sensing  # sitl_sim.sensors.suite.SensorSuite: world actors and sensors (optional)
         self.fault_control = fault_control  # accept STATUSTEXT "fault:SPEC" from clients (debug hook)
         self.fault_texts_rejected = 0
         self.vehicle = commander.vehicle
@@ -200,6 +201,8 @@ class Endpoint:
         self.vehicle.step(dt_s)
         t0, self.now_s = self.now_s, self.now_s + dt_s
         self._announce_faults(t0, self.now_s)
+        if self.sensing is not None:
+            self.sensing.step(self)
         self._announce_collisions()
         for msg in self.commander.drain_broadcast():
             self.broadcast(msg)
@@ -245,7 +248,9 @@ class Endpoint:
         while self._announced_collisions < len(events):
             e = events[self._announced_collisions]
             self._announced_collisions += 1
-            self.commander.announce(SEV_WARNING, f"collision with {e.what} at {e.speed_m_s:.1f} m/s")
+            actor = e.what.split(" ", 1)[0] in ("person", "pet", "object")  # world actors: "collision person"
+            self.commander.announce(SEV_WARNING, f"collision {'' if actor else 'with '}{e.what} at "
+                                    f"{e.speed_m_s:.1f} m/s")
 
     def _stream(self) -> None:
         state = self.vehicle.state
