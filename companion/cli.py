@@ -25,6 +25,7 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
+from companion import sdnotify
 from companion.clock import MonotonicClock
 from companion.config import Config, ConfigError, load_config
 from companion.control import ControlError, ControlServer
@@ -32,6 +33,8 @@ from companion.dialects import DialectError, detect_dialect, make_dialect
 from companion.executor import EXIT_BAD_INPUT, Executor, Outcome
 from companion.flightlog import EventLog, flight_dir_name, write_json
 from companion.link import MavLink, connect, load_signing_key
+from companion.summary_table import print_summary, summary_file_rows
+from companion.supervisor import MISSION_STALL_S, supervise
 from companion.telemetry import Telemetry
 from companion.transport import LinkError
 from mission.errors import MapError, MissionError
@@ -160,7 +163,8 @@ class _Session:
 
         self.link.on_reconnect(rerequest)
         self.executor = Executor(self.cfg, self.link, self.telemetry, dialect, self.room_map, self.map_path,
-                                 self.events, self.clock, stop=self.stop, origin_m=self.origin)
+                                 self.events, self.clock, stop=self.stop, origin_m=self.origin,
+                                 notify=sdnotify.status)
         self.server = ControlServer(self.cfg.control_socket_path(), self.executor)
         self.server.start()
         self.events.emit("link", f"control socket {self.server.path}")
@@ -239,13 +243,12 @@ def _fly(args: argparse.Namespace) -> int:
         if args.summary:
             write_json(args.summary, summary)
         stream = sys.stdout if outcome.exit_code == 0 else sys.stderr
-        print(f"companion fly: {outcome.result}: {outcome.reason} (logs {log_dir})", file=stream)
+        if console is None:  # the console already showed the mission; a plain run ends with the table
+            print_summary(summary_file_rows(summary), f"flight {log_dir.name}", file=sys.stdout)
+        print(f"companion fly: {outcome.result.value}: {outcome.reason} (logs {log_dir})", file=stream)
         return outcome.exit_code
     finally:
         session.close()
-
-
-MISSION_STALL_S = 3.0  # a mission loop that has not read telemetry for this long counts as stalled
 
 
 def _warm_up_planner(session: _Session) -> None:
@@ -264,20 +267,17 @@ def _run(args: argparse.Namespace) -> int:
         raise UsageError(f"{args.config}: mission.map: a room map is required for `companion run`")
     session = _Session(cfg, map_path, None)
     _install_signals(session.stop)
-    sdnotify = _optional_module("companion.sdnotify")
     # systemd's watchdog runs from the start; connecting may wait up to connect_timeout_s for a heartbeat
     grace_s = cfg.link.connect_timeout_s + 15.0
-    watchdog = sdnotify.Watchdog(startup_grace_s=grace_s).start() if sdnotify is not None else None
+    watchdog = sdnotify.Watchdog(startup_grace_s=grace_s).start()
     try:
         session.open()
         assert session.executor is not None
         executor = session.executor
         threading.Thread(target=_warm_up_planner, args=(session,), name="planner-warm-up", daemon=True).start()
-        if sdnotify is not None:
-            sdnotify.notify("READY=1")
+        sdnotify.ready()
         while not session.stop.is_set():
-            if watchdog is not None:
-                watchdog.kick()
+            watchdog.kick()
             place = executor.next_goto(0.5)
             if place is None:
                 continue
@@ -286,20 +286,15 @@ def _run(args: argparse.Namespace) -> int:
             worker = threading.Thread(target=lambda p=place, d=log_dir, r=result: r.append(executor.fly(p, d)),
                                       name="mission", daemon=True)
             worker.start()
-            while worker.is_alive():
-                # feed the watchdog only while the mission's own loops make progress: a stalled mission
-                # thread stops the pings and systemd restarts the service
-                if watchdog is not None and executor.ticking(MISSION_STALL_S):
-                    watchdog.kick()
-                worker.join(timeout=0.5)
+            # feed the watchdog only while the mission's own loop makes progress: a stalled mission
+            # thread stops the pings and systemd restarts the service
+            supervise(worker, executor.liveness, watchdog, stall_s=MISSION_STALL_S)
             if result:
                 write_json(log_dir / "summary.json", {**result[0].summary, "log_dir": str(log_dir)})
             session.link.set_tlog(None)
-            executor.state = "idle"
-        if sdnotify is not None:
-            sdnotify.notify("STOPPING=1")
+            executor.idle()
+        sdnotify.stopping()
         return 0
     finally:
-        if watchdog is not None:
-            watchdog.stop()
+        watchdog.stop()
         session.close()

@@ -5,7 +5,8 @@ Requests: ``{"cmd": "status"}``, ``{"cmd": "plan"}``, ``{"cmd": "goto", "place":
 ``{"cmd": "map_update", "obstacles": [...]}``, ``{"cmd": "subscribe"}`` (then ``{"event": "status", ...}``
 at about 5 Hz and ``{"event": "log", ...}`` records until the client closes). Errors are
 ``{"ok": false, "error": "one line"}``. The socket file is mode 0660: only the service's group commands
-the drone.
+the drone. Each line is parsed once, here, into a typed request (:func:`companion.commands.parse_line`);
+the handler only ever sees typed values. docs/control-protocol.md has every request, reply and event.
 """
 
 from __future__ import annotations
@@ -18,8 +19,21 @@ import queue
 import socket
 import stat
 import threading
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any, Protocol
+
+from companion.commands import (
+    MissionCommand,
+    PlanQuery,
+    Reply,
+    RequestError,
+    StatusQuery,
+    Subscribe,
+    command_name,
+    parse_line,
+)
+from companion.status import MissionStatus
 
 log = logging.getLogger(__name__)
 
@@ -31,14 +45,43 @@ class ControlError(Exception):
     pass
 
 
-class Handler(Protocol):
-    events: Any
+class EventSource(Protocol):
+    def subscribe(self, fn: Callable[[dict[str, Any]], None]) -> None: ...
 
-    def status(self) -> Any: ...
+    def unsubscribe(self, fn: Callable[[dict[str, Any]], None]) -> None: ...
+
+
+class Handler(Protocol):
+    """What serves the requests (the executor; a stand-in in tests)."""
+
+    @property
+    def events(self) -> EventSource: ...
+
+    def status(self) -> MissionStatus: ...
 
     def plan_view(self) -> dict[str, Any]: ...
 
-    def submit(self, cmd: dict[str, Any]) -> dict[str, Any]: ...
+    def submit(self, cmd: MissionCommand) -> Reply: ...
+
+
+def dispatch(handler: Handler, line: bytes) -> tuple[dict[str, Any], bool]:
+    """One request line -> (the reply object, whether the client subscribed). Never raises."""
+    try:
+        req = parse_line(line)
+    except RequestError as exc:
+        return {"ok": False, "error": str(exc)}, False
+    name = command_name(req).value
+    try:
+        if isinstance(req, StatusQuery):
+            return {"ok": True, "status": handler.status().to_dict()}, False
+        if isinstance(req, PlanQuery):
+            return handler.plan_view(), False
+        if isinstance(req, Subscribe):
+            return {"ok": True}, True
+        return handler.submit(req).to_dict(), False
+    except Exception as exc:  # a bug must not kill the daemon; the client gets one line
+        log.exception("control command %s failed", name)
+        return {"ok": False, "error": f"{name}: internal error: {exc}"}, False
 
 
 class ControlServer:
@@ -132,7 +175,7 @@ class ControlServer:
                     line, buf = buf.split(b"\n", 1)
                     if not line.strip():
                         continue
-                    reply, subscribe = self._dispatch(line)
+                    reply, subscribe = dispatch(self.handler, line)
                     if not self._send(conn, reply):
                         return
                     if subscribe:
@@ -142,26 +185,6 @@ class ControlServer:
             with self._lock:
                 self._clients.discard(conn)
             conn.close()
-
-    def _dispatch(self, line: bytes) -> tuple[dict[str, Any], bool]:
-        try:
-            req = json.loads(line)
-        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-            return {"ok": False, "error": f"not JSON: {exc.msg if hasattr(exc, 'msg') else exc}"}, False
-        if not isinstance(req, dict) or not isinstance(req.get("cmd"), str):
-            return {"ok": False, "error": 'a request is an object with a "cmd" string'}, False
-        cmd = req["cmd"]
-        try:
-            if cmd == "status":
-                return {"ok": True, "status": self.handler.status().to_dict()}, False
-            if cmd == "plan":
-                return self.handler.plan_view(), False
-            if cmd == "subscribe":
-                return {"ok": True}, True
-            return self.handler.submit(req), False
-        except Exception as exc:  # a bug must not kill the daemon; the client gets one line
-            log.exception("control command %s failed", cmd)
-            return {"ok": False, "error": f"{cmd}: internal error: {exc}"}, False
 
     def _stream(self, conn: socket.socket) -> None:
         records: queue.Queue[dict[str, Any]] = queue.Queue(maxsize=1000)

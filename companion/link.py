@@ -17,83 +17,27 @@ Socket errors are never swallowed: they are logged, counted and reported in :cla
 
 from __future__ import annotations
 
-import collections
 import logging
-import struct
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, BinaryIO
+from typing import Any
 
 from pymavlink.dialects.v20 import common as mavlink
 
 from companion.clock import Clock, MonotonicClock
+from companion.link_stats import LinkStats, LossCounter
+from companion.signing import enable_signing, load_signing_key
+from companion.tlog import TlogWriter
 from companion.transport import LinkError, Transport
 
 log = logging.getLogger(__name__)
 
 MessageListener = Callable[[Any, float], None]
 
-# MAVLink 2 signing epoch: 2015-01-01T00:00:00Z, 10 microsecond units.
-_SIGNING_EPOCH_S = 1420070400
-_UNSIGNED_OK = {mavlink.MAVLINK_MSG_ID_HEARTBEAT, mavlink.MAVLINK_MSG_ID_RADIO_STATUS}
-
-
 class CommandError(Exception):
     """A command was rejected or never acknowledged (one-line ``str``)."""
-
-
-def load_signing_key(path: str | Path) -> bytes:
-    """Read a key file: the 32-byte secret as 64 hex characters on one line. Raises :class:`LinkError`."""
-    try:
-        text = Path(path).read_text().strip()
-    except OSError as exc:
-        raise LinkError(f"{path}: cannot read signing key: {exc.strerror}") from exc
-    if len(text) != 64:
-        raise LinkError(f"{path}: signing key must be 64 hex characters (got {len(text)} characters)")
-    try:
-        return bytes.fromhex(text)
-    except ValueError:
-        raise LinkError(f"{path}: signing key is not hexadecimal") from None
-
-
-@dataclass(frozen=True)
-class LinkStats:
-    connected: bool
-    received: int
-    lost: int
-    loss_pct: float  # over the last ``window`` seconds, from sequence gaps
-    latency_s: float | None  # half the TIMESYNC round trip
-    heartbeat_age_s: float | None
-    errors: int
-    last_error: str
-    signing: bool
-    bad_signatures: int
-
-
-class TlogWriter:
-    """Writes packets as pymavlink's tlog: 8-byte big-endian Unix time in microseconds + the packet."""
-
-    def __init__(self, path: str | Path):
-        Path(path).parent.mkdir(parents=True, exist_ok=True)
-        self._file: BinaryIO | None = open(path, "ab")  # noqa: SIM115 - closed by close()
-        self._lock = threading.Lock()
-        self.path = str(path)
-
-    def write(self, packet: bytes) -> None:
-        with self._lock:
-            if self._file is None:
-                return
-            self._file.write(struct.pack(">Q", int(time.time() * 1e6)) + packet)
-            self._file.flush()
-
-    def close(self) -> None:
-        with self._lock:
-            if self._file is not None:
-                self._file.close()
-                self._file = None
 
 
 class _Writer:
@@ -131,19 +75,12 @@ class MavLink:
         self.mav.robust_parsing = True
         self.signing = signing_key is not None
         if signing_key is not None:
-            if len(signing_key) != 32:
-                raise LinkError("signing key must be 32 bytes")
-            self.mav.signing.secret_key = signing_key
-            self.mav.signing.link_id = signing_link_id
-            self.mav.signing.timestamp = int((time.time() - _SIGNING_EPOCH_S) * 100_000)
-            self.mav.signing.sign_outgoing = True
-            self.mav.signing.allow_unsigned_callback = lambda _mav, msg_id: msg_id in _UNSIGNED_OK
+            enable_signing(self.mav, signing_key, signing_link_id)
         self.target_system: int | None = None
         self.target_component = 1
         self.autopilot: int | None = None
         self._heartbeat_period_s = heartbeat_period_s
         self._heartbeat_timeout_s = heartbeat_timeout_s
-        self._loss_window_s = loss_window_s
         self._send_lock = threading.Lock()
         self._listeners: list[MessageListener] = []
         self._reconnect_callbacks: list[Callable[[], None]] = []
@@ -153,11 +90,7 @@ class MavLink:
         self._cond = threading.Condition()
         self._acks: dict[int, tuple[int, float]] = {}
         self._params: dict[str, tuple[float, float]] = {}
-        self._last_seq: dict[tuple[int, int], int] = {}
-        # per-second buckets [second, received, lost] for the windowed loss figure (cheap to read at 20 Hz)
-        self._loss_buckets: collections.deque[list[int]] = collections.deque(maxlen=64)
-        self._received = 0
-        self._lost = 0
+        self._loss = LossCounter(loss_window_s)
         self._errors = 0
         self._last_error = ""
         self._last_heartbeat_s: float | None = None
@@ -349,7 +282,7 @@ class MavLink:
         if self._tlog is not None:
             self._tlog.write(bytes(msg.get_msgbuf()))
         src = (msg.get_srcSystem(), msg.get_srcComponent())
-        self._count_sequence(src, msg.get_seq(), now)
+        self._loss.count(src, msg.get_seq(), now)
         if msg_type == "HEARTBEAT":
             if msg.autopilot != mavlink.MAV_AUTOPILOT_INVALID and msg.type not in (
                 mavlink.MAV_TYPE_GCS, mavlink.MAV_TYPE_ONBOARD_CONTROLLER
@@ -390,37 +323,16 @@ class MavLink:
             except Exception:  # a broken listener must not kill the link; it is a bug, so log it loudly
                 log.exception("link listener failed on %s", msg_type)
 
-    def _count_sequence(self, src: tuple[int, int], seq: int, now: float) -> None:
-        last = self._last_seq.get(src)
-        self._last_seq[src] = seq
-        self._received += 1
-        gap = 0
-        if last is not None:
-            gap = (seq - last - 1) % 256
-            if gap > 128:  # reordering or a restarted sender, not loss
-                gap = 0
-        self._lost += gap
-        second = int(now)
-        buckets = self._loss_buckets
-        if buckets and buckets[-1][0] == second:
-            buckets[-1][1] += 1
-            buckets[-1][2] += gap
-        else:
-            buckets.append([second, 1, gap])
-
     # ---------------------------------------------------------------- status
 
     def stats(self) -> LinkStats:
         now = self.clock.now()
-        recent = [b for b in list(self._loss_buckets) if now - b[0] <= self._loss_window_s]
-        lost = sum(b[2] for b in recent)
-        total = sum(b[1] for b in recent) + lost
         hb_age = None if self._last_heartbeat_s is None else now - self._last_heartbeat_s
         return LinkStats(
             connected=self._last_heartbeat_s is not None and not self._heartbeat_lost,
-            received=self._received,
-            lost=self._lost,
-            loss_pct=100.0 * lost / total if total else 0.0,
+            received=self._loss.received,
+            lost=self._loss.lost,
+            loss_pct=self._loss.loss_pct(now),
             latency_s=self._latency_s,
             heartbeat_age_s=hb_age,
             errors=self._errors,
@@ -444,3 +356,6 @@ def connect(url: str, *, clock: Clock | None = None, signing_key: bytes | None =
     link = MavLink(lambda: open_transport(endpoint), clock=clock, url=url, signing_key=signing_key,
                    system_id=system_id, component_id=component_id)
     return link
+
+
+__all__ = ["CommandError", "LinkStats", "MavLink", "TlogWriter", "connect", "load_signing_key"]

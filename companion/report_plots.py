@@ -1,6 +1,6 @@
 """The flight report's figures (matplotlib, Agg backend): one function per PNG.
 
-Every function takes the parsed :class:`companion.report.FlightRecord` (room frame) and writes one file;
+Every function takes the parsed :class:`companion.flight_record.FlightRecord` (room frame) and writes one file;
 nothing here reads logs or prints.
 """
 
@@ -18,11 +18,11 @@ import numpy as np  # noqa: E402
 from matplotlib.patches import Circle, Polygon  # noqa: E402
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # noqa: E402
 
+from companion.flight_analysis import event_times, flight_tracking_error  # noqa: E402
+from companion.flight_record import FlightRecord, Series  # noqa: E402
 from mission.errors import MapError  # noqa: E402
 from mission.geometry import Box, Cylinder  # noqa: E402
 from mission.roommap import RoomMap, load_map  # noqa: E402
-
-from .report import FlightRecord, Series, event_times, flight_tracking_error  # noqa: E402
 
 PLAN_STYLE: dict[str, dict[str, Any]] = {
     "outbound": dict(color="tab:blue", ls="--", lw=1.6, zorder=5, label="planned outbound"),

@@ -102,9 +102,11 @@ class Watchdog:
         self._last_kick = clock()
         self._kicked = False
         self._lock = threading.Lock()
+        self._tick_lock = threading.Lock()  # one decision at a time: a tick that returned saw every earlier one
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self.pings = 0
+        self.decisions = 0  # ticks taken (pinged or not), for tests that wait for the thread's next decisions
 
     @property
     def enabled(self) -> bool:
@@ -123,12 +125,14 @@ class Watchdog:
 
     def tick(self) -> bool:
         """One watchdog decision: ping if the main loop kicked recently. Returns whether it pinged."""
-        if not self.alive():
+        with self._tick_lock:
+            self.decisions += 1
+            if not self.alive():
+                return False
+            if self._send("WATCHDOG=1"):
+                self.pings += 1
+                return True
             return False
-        if self._send("WATCHDOG=1"):
-            self.pings += 1
-            return True
-        return False
 
     def start(self) -> Watchdog:
         """Start the pinging thread (no-op when systemd asked for no watchdog)."""

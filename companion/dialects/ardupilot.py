@@ -9,17 +9,15 @@ GUID_TIMEOUT; our stream never pauses that long in GUIDED.
 
 from __future__ import annotations
 
-from typing import Any
+import threading
 
 from pymavlink.dialects.v20 import common as mavlink
 
-from companion.dialects.base import MASK_POS_VEL_ACC_YAW, Dialect, DialectError, ParamReport, _wait_for
+from companion.dialects.base import MASK_POS_VEL_ACC_YAW, Dialect, ParamReport, _wait_for, retry_until
+from companion.dialects.modes import ardupilot_mode_name, ardupilot_mode_number
+from companion.interfaces import Link, TelemetrySource
 from companion.link import CommandError
 
-COPTER_MODES = {0: "STABILIZE", 1: "ACRO", 2: "ALT_HOLD", 3: "AUTO", 4: "GUIDED", 5: "LOITER", 6: "RTL",
-                7: "CIRCLE", 9: "LAND", 11: "DRIFT", 13: "SPORT", 14: "FLIP", 15: "AUTOTUNE", 16: "POSHOLD",
-                17: "BRAKE", 18: "THROW", 20: "GUIDED_NOGPS", 21: "SMART_RTL", 25: "FLOWHOLD"}
-_BY_NAME = {v: k for k, v in COPTER_MODES.items()}
 # MAV_DATA_STREAM ids and rates (Hz) for REQUEST_DATA_STREAM
 _DATA_STREAMS = ((mavlink.MAV_DATA_STREAM_EXTENDED_STATUS, 2), (mavlink.MAV_DATA_STREAM_POSITION, 20),
                  (mavlink.MAV_DATA_STREAM_EXTRA1, 20), (mavlink.MAV_DATA_STREAM_EXTRA3, 2))
@@ -39,25 +37,26 @@ class ArduPilotDialect(Dialect):
     def mode_name(self, base_mode: int, custom_mode: int) -> str:
         if not base_mode & mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
             return "UNKNOWN"
-        return COPTER_MODES.get(custom_mode, f"MODE{custom_mode}")
+        return ardupilot_mode_name(custom_mode)
 
-    def _set_mode(self, link: Any, mode: str) -> int:
-        return int(link.command_long(mavlink.MAV_CMD_DO_SET_MODE,
-                                     float(mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED), float(_BY_NAME[mode])))
+    def command_mode(self, link: Link, mode: str) -> int:
+        number = float(ardupilot_mode_number(mode))
+        return int(link.command_long(mavlink.MAV_CMD_DO_SET_MODE, float(mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED),
+                                     number))
 
-    def request_streams(self, link: Any) -> list[str]:
+    def request_streams(self, link: Link) -> list[str]:
         sysid = link.target_system or 1
         for stream_id, rate in _DATA_STREAMS:
             link.send(mavlink.MAVLink_request_data_stream_message(sysid, 1, stream_id, rate, 1))
         return super().request_streams(link)
 
-    def prepare_arm(self, link: Any, telemetry: Any, deadline_s: float, stop: Any = None) -> None:
+    def prepare_arm(self, link: Link, telemetry: TelemetrySource,
+                    deadline_s: float, stop: threading.Event | None = None) -> None:
         self.set_mode(link, telemetry, "GUIDED", deadline_s, stop)
 
-    def takeoff(self, link: Any, telemetry: Any, altitude_m: float, deadline_s: float, stop: Any = None) -> None:
+    def takeoff(self, link: Link, telemetry: TelemetrySource,
+                altitude_m: float, deadline_s: float, stop: threading.Event | None = None) -> None:
         """NAV_TAKEOFF to ``altitude_m`` above home; re-arm and retry if it failed and disarmed."""
-        from companion.dialects.base import retry_until
-
         def attempt() -> bool:
             snap = telemetry.snapshot()
             if not snap.armed:
@@ -71,10 +70,7 @@ class ArduPilotDialect(Dialect):
             # climbing: leave the remaining altitude check to the caller
             return _wait_for(lambda: telemetry.snapshot().armed, link.clock, 0.5, stop)
 
-        try:
-            retry_until(attempt, link.clock, deadline_s, 1.0, "takeoff", stop)
-        except DialectError:
-            raise
+        retry_until(attempt, link.clock, deadline_s, 1.0, "takeoff", stop)
 
     def check_params(self, values: dict[str, float | None]) -> list[ParamReport]:
         out = []

@@ -2,19 +2,23 @@
 
 An adapter knows the autopilot's mode numbers, how to enter the companion-controlled mode (PX4 OFFBOARD,
 ArduPilot GUIDED), its hold and land modes, how to arm and take off, which telemetry to ask for and which
-failsafe parameters matter. It talks to a ``companion.link.MavLink``-like object and never opens sockets.
+failsafe parameters matter. It talks to a :class:`companion.interfaces.Link` and never opens sockets.
+The dialects are the only place (with :mod:`companion.link` itself) that builds raw MAVLink commands;
+the mission reaches them through :class:`companion.actions.VehicleActions`.
 """
 
 from __future__ import annotations
 
 import logging
+import threading
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
 
 from pymavlink.dialects.v20 import common as mavlink
 
+from companion.clock import Clock
+from companion.interfaces import Link, TelemetrySource
 from companion.link import CommandError
 from companion.telemetry import WANTED_STREAMS, Snapshot
 
@@ -44,8 +48,8 @@ class ParamReport:
     note: str
 
 
-def retry_until(action: Callable[[], bool], clock: Any, deadline_s: float, period_s: float, what: str,
-                stop: Any = None) -> None:
+def retry_until(action: Callable[[], bool], clock: Clock, deadline_s: float, period_s: float, what: str,
+                stop: threading.Event | None = None) -> None:
     """Call ``action`` every ``period_s`` until it returns True or ``deadline_s`` (clock time) passes."""
     last_error = ""
     while True:
@@ -77,10 +81,14 @@ class Dialect(ABC):
     def mode_name(self, base_mode: int, custom_mode: int) -> str: ...
 
     @abstractmethod
-    def _set_mode(self, link: Any, mode: str) -> int:
-        """Send the mode command once; return MAV_RESULT."""
+    def command_mode(self, link: Link, mode: str) -> int:
+        """Send the mode command once (no waiting for the HEARTBEAT to show it); return MAV_RESULT."""
 
-    def request_streams(self, link: Any) -> list[str]:
+    def request_disarm(self, link: Link) -> int:
+        """Send one disarm command (no waiting); return MAV_RESULT. Raises CommandError without an ACK."""
+        return int(link.command_long(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0.0))
+
+    def request_streams(self, link: Link) -> list[str]:
         """Ask for every stream the companion needs on this link; return the ones refused."""
         refused = []
         for msg_id, rate_hz in WANTED_STREAMS:
@@ -101,13 +109,14 @@ class Dialect(ABC):
         return snap.mode in self.fc_failsafe_modes or snap.system_status in (
             mavlink.MAV_STATE_CRITICAL, mavlink.MAV_STATE_EMERGENCY)
 
-    def set_mode(self, link: Any, telemetry: Any, mode: str, deadline_s: float, stop: Any = None) -> None:
+    def set_mode(self, link: Link, telemetry: TelemetrySource,
+                 mode: str, deadline_s: float, stop: threading.Event | None = None) -> None:
         """Command ``mode`` and wait until the HEARTBEAT shows it, retrying until ``deadline_s``."""
 
         def attempt() -> bool:
             if telemetry.snapshot().mode == mode:
                 return True
-            result = self._set_mode(link, mode)
+            result = self.command_mode(link, mode)
             if result not in (mavlink.MAV_RESULT_ACCEPTED, mavlink.MAV_RESULT_IN_PROGRESS):
                 log.info("%s: mode %s refused (result %d)", self.name, mode, result)
                 return False
@@ -115,7 +124,8 @@ class Dialect(ABC):
 
         retry_until(attempt, link.clock, deadline_s, 0.5, f"switch to {mode}", stop)
 
-    def arm(self, link: Any, telemetry: Any, deadline_s: float, stop: Any = None) -> None:
+    def arm(self, link: Link, telemetry: TelemetrySource,
+            deadline_s: float, stop: threading.Event | None = None) -> None:
         def attempt() -> bool:
             if telemetry.snapshot().armed:
                 return True
@@ -127,32 +137,36 @@ class Dialect(ABC):
 
         retry_until(attempt, link.clock, deadline_s, 1.0, "arm", stop)
 
-    def disarm(self, link: Any, telemetry: Any, deadline_s: float, stop: Any = None) -> None:
+    def disarm(self, link: Link, telemetry: TelemetrySource,
+               deadline_s: float, stop: threading.Event | None = None) -> None:
         def attempt() -> bool:
             if not telemetry.snapshot().armed:
                 return True
-            link.command_long(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0.0)
+            self.request_disarm(link)
             return _wait_for(lambda: not telemetry.snapshot().armed, link.clock, 1.5, stop)
 
         retry_until(attempt, link.clock, deadline_s, 0.5, "disarm", stop)
 
-    def prepare_arm(self, link: Any, telemetry: Any, deadline_s: float, stop: Any = None) -> None:
+    def prepare_arm(self, link: Link, telemetry: TelemetrySource,
+                    deadline_s: float, stop: threading.Event | None = None) -> None:
         """Put the vehicle into the mode it should be armed in (default: leave the mode as it is)."""
         return None
 
-    def takeoff(self, link: Any, telemetry: Any, altitude_m: float, deadline_s: float, stop: Any = None) -> None:
+    def takeoff(self, link: Link, telemetry: TelemetrySource,
+                altitude_m: float, deadline_s: float, stop: threading.Event | None = None) -> None:
         """Autopilot-driven takeoff (only for dialects with ``takeoff_with_setpoints = False``)."""
         raise DialectError(f"{self.name}: takeoff is flown with setpoints")
 
     def check_params(self, values: dict[str, float | None]) -> list[ParamReport]:
         return [ParamReport(n, values.get(n), True, "") for n in self.failsafe_params]
 
-    def read_failsafe_params(self, link: Any) -> list[ParamReport]:
+    def read_failsafe_params(self, link: Link) -> list[ParamReport]:
         values = {name: link.read_param(name, timeout_s=0.7) for name in self.failsafe_params}
         return self.check_params(values)
 
 
-def _wait_for(cond: Callable[[], bool], clock: Any, timeout_s: float, stop: Any = None) -> bool:
+def _wait_for(cond: Callable[[], bool], clock: Clock, timeout_s: float,
+              stop: threading.Event | None = None) -> bool:
     deadline = clock.now() + timeout_s
     while not cond():
         if clock.now() >= deadline or (stop is not None and stop.is_set()):

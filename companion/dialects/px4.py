@@ -2,30 +2,23 @@
 
 Observed on real PX4 (REFERENCE): the setpoint stream must run about 1 s before switching to OFFBOARD
 (else TEMPORARILY_REJECTED); after a disarm PX4 may drop back into OFFBOARD and refuse the next arm, so
-arm in AUTO.LOITER and switch to OFFBOARD once armed. custom_mode = main << 16 | sub << 24.
+arm in AUTO.LOITER and switch to OFFBOARD once armed. Mode numbers come from :mod:`companion.dialects.modes`
+(pymavlink's tables).
 """
 
 from __future__ import annotations
 
-from typing import Any
+import threading
 
 from pymavlink.dialects.v20 import common as mavlink
 
 from companion.dialects.base import MASK_POS_VEL_ACC_YAW, Dialect, ParamReport
+from companion.dialects.modes import px4_custom_mode, px4_mode_name, px4_mode_numbers
+from companion.interfaces import Link, TelemetrySource
 
-_MAIN = {1: "MANUAL", 2: "ALTCTL", 3: "POSCTL", 4: "AUTO", 5: "ACRO", 6: "OFFBOARD", 7: "STABILIZED",
-         8: "RATTITUDE"}
-_AUTO_SUB = {1: "READY", 2: "TAKEOFF", 3: "LOITER", 4: "MISSION", 5: "RTL", 6: "LAND", 8: "FOLLOW_TARGET",
-             9: "PRECLAND"}
-_MODES = {"OFFBOARD": (6, 0), "AUTO.LOITER": (4, 3), "AUTO.LAND": (4, 6), "AUTO.RTL": (4, 5),
-          "POSCTL": (3, 0), "AUTO.TAKEOFF": (4, 2)}
 # COM_OBL_RC_ACT values that are dangerous indoors (6 Terminate, 7 Disarm) or leave the room (3 Return).
 _OBL_NAMES = {0: "Position", 1: "Altitude", 2: "Stabilized", 3: "Return", 4: "Land", 5: "Hold", 6: "Terminate",
               7: "Disarm"}
-
-
-def px4_custom_mode(main: int, sub: int = 0) -> int:
-    return (main << 16) | (sub << 24)
 
 
 class Px4Dialect(Dialect):
@@ -42,19 +35,16 @@ class Px4Dialect(Dialect):
     def mode_name(self, base_mode: int, custom_mode: int) -> str:
         if not base_mode & mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
             return "UNKNOWN"
-        main = (custom_mode >> 16) & 0xFF
-        sub = (custom_mode >> 24) & 0xFF
-        name = _MAIN.get(main, f"MAIN{main}")
-        if main == 4:
-            return f"AUTO.{_AUTO_SUB.get(sub, f'SUB{sub}')}"
-        return name
+        return px4_mode_name(custom_mode)
 
-    def _set_mode(self, link: Any, mode: str) -> int:
-        main, sub = _MODES[mode]
+    def command_mode(self, link: Link, mode: str) -> int:
+        main, sub = px4_mode_numbers(mode)
         return int(link.command_long(mavlink.MAV_CMD_DO_SET_MODE,
                                      float(mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED), float(main), float(sub)))
 
-    def prepare_arm(self, link: Any, telemetry: Any, deadline_s: float, stop: Any = None) -> None:
+    def prepare_arm(self, link: Link, telemetry: TelemetrySource,
+                    deadline_s: float,
+                    stop: threading.Event | None = None) -> None:
         self.set_mode(link, telemetry, "AUTO.LOITER", deadline_s, stop)
 
     def check_params(self, values: dict[str, float | None]) -> list[ParamReport]:
@@ -75,3 +65,6 @@ class Px4Dialect(Dialect):
             out.append(ParamReport("COM_OBL_RC_ACT", act, ok, f"on setpoint loss: {name}"
                                    + ("" if ok else " (would drop the vehicle indoors)")))
         return out
+
+
+__all__ = ["Px4Dialect", "px4_custom_mode"]

@@ -88,14 +88,20 @@ class Watcher:
 
     def set_px4_mode(self, name: str) -> None:
         main, sub = PX4_MODES[name]
-        for _ in range(3):
-            self.conn.mav.command_long_send(1, 1, 176, 0, 1, main, sub, 0, 0, 0, 0)
-            time.sleep(0.1)
+        self._set_mode(main << 16 | sub << 24, main, sub)
 
     def set_apm_mode(self, number: int) -> None:
+        self._set_mode(number, number, 0)
+
+    def _set_mode(self, custom_mode: int, param2: float, param3: float) -> None:
+        """DO_SET_MODE as a ground station sends it: up to 3 tries, each until the HEARTBEAT shows it."""
         for _ in range(3):
-            self.conn.mav.command_long_send(1, 1, 176, 0, 1, number, 0, 0, 0, 0, 0)
-            time.sleep(0.1)
+            self.conn.mav.command_long_send(1, 1, 176, 0, 1, param2, param3, 0, 0, 0, 0)
+            deadline = time.monotonic() + 1.0
+            while time.monotonic() < deadline:
+                if self.custom_mode == custom_mode:
+                    return
+                time.sleep(0.02)
 
     def close(self) -> None:
         self._stop.set()

@@ -10,6 +10,7 @@ import stat
 import pytest
 
 from companion.clock import MonotonicClock
+from companion.commands import Goto, MissionCommand, Reply
 from companion.control import ControlError, ControlServer, request
 from companion.flightlog import EventLog
 from companion.status import MissionStatus
@@ -18,7 +19,7 @@ from companion.status import MissionStatus
 class Handler:
     def __init__(self) -> None:
         self.events = EventLog(MonotonicClock())
-        self.submitted: list[dict] = []  # type: ignore[type-arg]
+        self.submitted: list[MissionCommand] = []
 
     def status(self) -> MissionStatus:
         return MissionStatus(state="outbound", target="armchair")
@@ -26,11 +27,11 @@ class Handler:
     def plan_view(self) -> dict:  # type: ignore[type-arg]
         return {"ok": True, "map_path": "m.yaml", "planned_path": [[0, 0, 1]], "track": []}
 
-    def submit(self, cmd):  # type: ignore[no-untyped-def]
+    def submit(self, cmd: MissionCommand) -> Reply:
         self.submitted.append(cmd)
-        if cmd["cmd"] == "goto" and cmd.get("place") == "garage":
-            return {"ok": False, "error": "unknown place 'garage'"}
-        return {"ok": True}
+        if cmd == Goto("garage"):
+            return Reply.refused("unknown place 'garage'")
+        return Reply.accepted()
 
 
 @pytest.fixture
@@ -50,7 +51,7 @@ def test_mode_0660_and_requests(server):  # type: ignore[no-untyped-def]
     assert request(s.path, {"cmd": "plan"})["planned_path"] == [[0, 0, 1]]
     assert request(s.path, {"cmd": "goto", "place": "armchair"}) == {"ok": True}
     assert request(s.path, {"cmd": "goto", "place": "garage"}) == {"ok": False, "error": "unknown place 'garage'"}
-    assert [c["cmd"] for c in h.submitted] == ["goto", "goto"]
+    assert h.submitted == [Goto("armchair"), Goto("garage")]
 
 
 def test_bad_requests_get_one_line_errors(server):  # type: ignore[no-untyped-def]

@@ -35,7 +35,7 @@ def test_conformance(name):  # type: ignore[no-untyped-def]
     assert d.name == name and detect_dialect(d.autopilot_id).name == name
     for mode in (d.control_mode, d.hold_mode, d.land_mode):
         link = RecordingLink()
-        d._set_mode(link, mode)
+        d.command_mode(link, mode)
         (cmd, params), = link.commands
         assert cmd == mavlink.MAV_CMD_DO_SET_MODE and params[0] == CUSTOM
     assert d.setpoint_type_mask & 1024 == 0, "yaw must never be ignored (ArduPilot auto-yaws, PX4 NaN yaw)"
@@ -58,7 +58,7 @@ def test_px4_custom_modes_match_the_reference_numbers():
     assert d.mode_name(CUSTOM, 33816576) == "AUTO.TAKEOFF"
     assert d.mode_name(0, 393216) == "UNKNOWN"  # flight mode only with CUSTOM_MODE_ENABLED
     link = RecordingLink()
-    d._set_mode(link, "AUTO.LOITER")
+    d.command_mode(link, "AUTO.LOITER")
     assert link.commands[0][1][:3] == (1.0, 4.0, 3.0)
 
 

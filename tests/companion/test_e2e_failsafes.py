@@ -5,8 +5,6 @@ the air from about 7 s to 22 s after the SITL starts, so faults start at 12 s.
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 
@@ -108,8 +106,11 @@ def test_external_mode_change_yields(flight_factory):  # type: ignore[no-untyped
     assert [e["reason"] for e in failsafes(f)][:1] == ["mode_takeover"]
     w = f.watcher
     assert w.armed and w.custom_mode == (4 << 16 | 3 << 24), "not holding in AUTO.LOITER"
-    time.sleep(1.5)  # the companion stopped streaming: the FC keeps holding
-    assert w.armed and w.final().position_m[2] > 0.5
+    # the companion stopped streaming: the FC keeps holding, for the next 1.5 s of its own telemetry
+    since = w.final().t_s
+    wait_until(lambda: w.final().t_s >= since + 1.5, 10, "1.5 s more telemetry from the FC")
+    held = [s for s in w.samples if s.t_s > since]
+    assert held and all(s.armed and s.position_m[2] > 0.5 for s in held)
     assert_logs_intact(f)
 
 

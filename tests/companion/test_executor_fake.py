@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from companion.clock import MonotonicClock
+from companion.commands import Abort, Goto, Hold, Land, MapUpdate, Reply
 from companion.dialects import make_dialect
 from companion.executor import Executor
 from companion.flightlog import EventLog
@@ -148,13 +149,13 @@ def wait_state(ex, states, timeout_s=20.0):  # type: ignore[no-untyped-def]
 def test_operator_hold_then_abort_returns_to_the_dock(small_map, fast_config):  # type: ignore[no-untyped-def]
     fc, link, ex = make(small_map, fast_config, "px4")
     try:
-        assert ex.submit({"cmd": "hold"})["ok"] is False  # nothing to hold yet
-        assert ex.submit({"cmd": "goto", "place": "garage"})["ok"] is False
+        assert ex.submit(Hold()).ok is False  # nothing to hold yet
+        assert ex.submit(Goto("garage")).ok is False
         t, result = run_in_thread(ex, "near", small_map.parent)
         wait_state(ex, ("outbound",))
-        assert ex.submit({"cmd": "hold"}) == {"ok": True}
+        assert ex.submit(Hold()) == Reply.accepted()
         wait_state(ex, ("holding",))
-        assert ex.submit({"cmd": "abort"}) == {"ok": True}
+        assert ex.submit(Abort()) == Reply.accepted()
         t.join(30)
     finally:
         link.close()
@@ -169,8 +170,11 @@ def test_operator_land_lands_where_it_is(small_map, fast_config):  # type: ignor
     try:
         t, result = run_in_thread(ex, "near", small_map.parent)
         wait_state(ex, ("outbound",))
-        time.sleep(1.2)
-        assert ex.submit({"cmd": "land"}) == {"ok": True}
+        deadline = time.monotonic() + 20
+        while fc.pos[1] < 0.3:  # on its way: well off the dock (FC local east = room x)
+            assert time.monotonic() < deadline, f"never left the dock: {fc.pos}"
+            time.sleep(0.02)
+        assert ex.submit(Land()) == Reply.accepted()
         t.join(30)
     finally:
         link.close()
@@ -183,16 +187,13 @@ def test_operator_land_lands_where_it_is(small_map, fast_config):  # type: ignor
 def test_map_update_validation(small_map, fast_config):  # type: ignore[no-untyped-def]
     fc, link, ex = make(small_map, fast_config, "px4")
     try:
-        bad = ex.submit({"cmd": "map_update", "obstacles": [{"shape": "cylinder", "center": [2, 2],
-                                                                  "radius": -1, "height": 1}]})
-        assert bad["ok"] is False and "radius" in bad["error"] and "\n" not in bad["error"]
-        good = ex.submit({"cmd": "map_update", "obstacles": [{"shape": "cylinder", "center": [3, 3.5],
-                                                                   "radius": 0.2, "height": 1}]})
-        assert good == {"ok": True} and len(ex.room_map.obstacles) == 2
-        moved = ex.submit({"cmd": "map_update", "obstacles": [{"index": 1, "shape": "cylinder",
-                                                                    "center": [3, 3.6], "radius": 0.2,
-                                                                    "height": 1}]})
-        assert moved == {"ok": True} and len(ex.room_map.obstacles) == 2
+        bad = ex.submit(MapUpdate(({"shape": "cylinder", "center": [2, 2], "radius": -1, "height": 1},)))
+        assert bad.ok is False and "radius" in bad.error and "\n" not in bad.error
+        good = ex.submit(MapUpdate(({"shape": "cylinder", "center": [3, 3.5], "radius": 0.2, "height": 1},)))
+        assert good == Reply.accepted() and len(ex.room_map.obstacles) == 2
+        moved = ex.submit(MapUpdate(({"index": 1, "shape": "cylinder", "center": [3, 3.6], "radius": 0.2,
+                                      "height": 1},)))
+        assert moved == Reply.accepted() and len(ex.room_map.obstacles) == 2
         assert ex.room_map.obstacles[1].center_xy_m == (3.0, 3.6)
     finally:
         link.close()

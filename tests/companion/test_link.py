@@ -172,8 +172,8 @@ def test_signing_both_ways(tmp_path):  # type: ignore[no-untyped-def]
         peer.mav.signing.sign_outgoing = False
         peer.mav.send(mavlink.MAVLink_command_ack_message(400, 0))
         peer.heartbeat()
-        wait(lambda: "HEARTBEAT" in got)
-        time.sleep(0.1)
+        # the pipe keeps order: once the later heartbeat is in, the unsigned ACK before it was judged
+        wait(lambda: "HEARTBEAT" in got and link.stats().bad_signatures >= 1)
         assert "COMMAND_ACK" not in got
         assert link.stats().signing and link.stats().bad_signatures >= 1
     finally:

@@ -11,6 +11,8 @@ import pytest
 from operator_fake_daemon import short_socket_path
 
 from companion import sdnotify
+from companion.clock import ManualClock
+from companion.supervisor import Liveness, supervise
 
 
 class NotifySocket:
@@ -113,29 +115,43 @@ def test_watchdog_pings_only_while_the_loop_kicks():
     assert sent == ["WATCHDOG=1"] * 7
 
 
-def test_watchdog_thread_stops_feeding_systemd_when_the_main_loop_stalls(listener):
+def wait_until(cond, what: str, timeout_s: float = 10.0) -> None:  # type: ignore[no-untyped-def]
+    deadline = time.monotonic() + timeout_s
+    while not cond():
+        assert time.monotonic() < deadline, f"timed out waiting for {what}"
+        time.sleep(0.005)
+
+
+def test_the_daemon_supervisor_stops_feeding_systemd_when_the_mission_loop_stalls(listener):
+    """The real loop of `companion run` (supervise) and the Watchdog thread, on one injected clock."""
     path, sock = listener
+    clock = ManualClock()
+    liveness = Liveness(clock)
     env_send = lambda state: sdnotify.notify(state, {"NOTIFY_SOCKET": path})  # noqa: E731
-    dog = sdnotify.Watchdog(0.02, stall_after_s=0.2, send=env_send)
+    dog = sdnotify.Watchdog(0.02, stall_after_s=0.2, send=env_send, clock=clock.now)
+    mission_done = threading.Event()
+    mission = threading.Thread(target=mission_done.wait, name="mission")  # stands in for the mission thread
+    supervisor = threading.Thread(target=supervise, args=(mission, liveness, dog),
+                                  kwargs={"stall_s": 1.0, "poll_s": 0.01})
     with dog:
-        for _ in range(3):  # a healthy loop: pings keep arriving
-            dog.kick()
+        mission.start()
+        supervisor.start()
+        for _ in range(3):  # the mission loop beats: the supervisor kicks, pings keep arriving
+            liveness.beat()
             assert sock.recv() == "WATCHDOG=1"
-        # the loop stalls: no more kicks. Wait until the watchdog has seen the stall ...
-        deadline = time.monotonic() + 5.0
-        while dog.alive() and time.monotonic() < deadline:
-            time.sleep(0.01)
-        assert not dog.alive()
-        time.sleep(0.1)  # let a tick that decided just before the stall finish sending
-        pings = dog.pings
+        # the mission loop stalls: no more beats while the clock runs on
+        clock.advance(5.0)
+        wait_until(lambda: not dog.alive(), "the watchdog to see the stall")
+        assert not dog.tick()  # our own decision: the thread's earlier decisions are all done
         sock.pending()
-        # ... then several more intervals pass without a single ping.
-        deadline = time.monotonic() + 0.3
-        while time.monotonic() < deadline:
-            time.sleep(0.02)
+        pings, decisions = dog.pings, dog.decisions
+        wait_until(lambda: dog.decisions >= decisions + 10, "ten more decisions of the watchdog thread")
         assert dog.pings == pings and sock.pending() == []
-        dog.kick()  # the loop recovers
+        liveness.beat()  # the mission loop recovers: the supervisor kicks again
         assert sock.recv() == "WATCHDOG=1"
+        mission_done.set()
+        supervisor.join(timeout=5.0)
+        assert not supervisor.is_alive()  # supervise returns when the mission thread ends
     assert dog._thread is None
 
 

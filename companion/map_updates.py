@@ -1,0 +1,73 @@
+"""The room map the mission flies in, and operator map updates (``map_update``) applied to it.
+
+A map update adds obstacles to (or replaces one of) the map's raw YAML mapping and parses the result
+again with :func:`mission.roommap.parse_map`, so an update is checked exactly like a map file. Each
+accepted update bumps :attr:`MapHolder.version`; the mission compares versions to know its plan was
+made on an older map.
+"""
+
+from __future__ import annotations
+
+import copy
+import threading
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from mission.errors import MapError
+from mission.roommap import RoomMap, parse_map
+from mission.safety import SafetyProfile
+
+
+class MapHolder:
+    """Thread-safe current map (the control thread updates it, the mission thread reads it)."""
+
+    def __init__(self, room_map: RoomMap, map_path: str, profile: SafetyProfile):
+        self._map = room_map
+        self.map_path = map_path
+        self.profile = profile
+        self._raw: dict[str, Any] | None = None
+        self._lock = threading.Lock()
+        self.version = 0
+
+    @property
+    def room_map(self) -> RoomMap:
+        with self._lock:
+            return self._map
+
+    def apply(self, obstacles: Sequence[Any]) -> RoomMap:
+        """Add or replace obstacles; returns the new map. Raises MapError (file, key, value) when invalid."""
+        with self._lock:
+            raw = self._raw
+        if raw is None:
+            try:
+                raw = yaml.safe_load(Path(self.map_path).read_text())
+            except (OSError, yaml.YAMLError) as exc:
+                raise MapError(self.map_path, "", f"cannot reload for map_update: {exc}", has_value=False) from None
+        new_raw = updated_raw(raw, obstacles)
+        new_map = parse_map(new_raw, source=f"{self.map_path} (+map_update)", profile=self.profile)
+        with self._lock:
+            self._map, self._raw = new_map, new_raw
+            self.version += 1
+        return new_map
+
+
+def updated_raw(raw: Any, obstacles: Sequence[Any]) -> dict[str, Any]:
+    """A copy of the raw map mapping with ``obstacles`` appended (or put at their ``index``) (pure)."""
+    new_raw = copy.deepcopy(raw)
+    new_raw.setdefault("obstacles", [])
+    new_raw["obstacles"] = list(new_raw["obstacles"] or [])
+    for i, ob in enumerate(obstacles):
+        if not isinstance(ob, dict):
+            raise MapError("map_update", f"obstacles[{i}]", "must be a mapping", ob)
+        ob = dict(ob)
+        index = ob.pop("index", None)
+        if index is None:
+            new_raw["obstacles"].append(ob)
+        elif isinstance(index, int) and 0 <= index < len(new_raw["obstacles"]):
+            new_raw["obstacles"][index] = ob
+        else:
+            raise MapError("map_update", f"obstacles[{i}].index", "no such obstacle", index)
+    return new_raw  # type: ignore[no-any-return]

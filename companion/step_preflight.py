@@ -1,0 +1,112 @@
+"""Mission steps before arming: preflight checks and plans, waiting until armable, frame alignment.
+
+Everything here may refuse the mission (:class:`~companion.flight_context.PreflightError`, exit 2);
+nothing here arms or moves the vehicle.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from companion import preflight
+from companion.flight_context import Flight, PreflightError, vec3
+from companion.interfaces import Plan
+from companion.mission_state import MissionState
+from companion.planning import PlanningError
+from mission.frames import FrameAlignment
+
+LEGS = ("outbound", "return")
+
+
+def check_before_arming(f: Flight) -> None:
+    """Telemetry fresh, both legs planned, battery enough for them, failsafe parameters sane."""
+    cfg, parts = f.parts.cfg, f.parts
+    room_map = parts.maps.room_map
+    dock = f.dock_m
+    f.set_state(MissionState.PREFLIGHT, f"mission to {f.place} {f.goal_m}")
+    refused = parts.actions.request_streams()
+    f.emit("link", "requested telemetry streams", refused=refused)
+    # telemetry fresh (wait a little for the streams we just asked for)
+    deadline = f.now() + max(5.0, 2 * cfg.safety.telemetry_timeout_s)
+    checks: list[preflight.Check] = []
+    while True:
+        snap = f.snapshot()
+        tel = preflight.Check("telemetry", snap.connected, "heartbeat" if snap.connected else "no heartbeat")
+        if snap.connected and snap.age_s("HEARTBEAT") <= cfg.link.heartbeat_timeout_s:
+            tel = preflight.Check("telemetry", True, f"heartbeat fresh (loss {snap.loss_pct:.1f} %)")
+            if snap.battery_pct is not None or f.now() >= deadline:
+                break
+        if f.now() >= deadline:
+            break
+        f.sleep(0.1)
+    checks.append(tel)
+    plans: dict[str, Plan | None] = {}
+    for leg, a, b in (("outbound", dock, f.goal_m), ("return", f.goal_m, dock)):
+        try:
+            plan = parts.planner(room_map, a, b, cfg.planner, parts.maps.profile)
+            plans[leg] = plan
+            f.emit("plan", f"{leg} planned: {plan.length_m:.2f} m in {plan.elapsed_s:.2f} s", leg=leg,
+                   length_m=plan.length_m, min_clearance_m=plan.min_clearance_m, energy_j=plan.energy_j)
+            f.write_plan(leg, plan)
+        except PlanningError as exc:
+            plans[leg] = None
+            f.emit("plan", f"{leg}: {exc}", leg=leg, feasible=False)
+    checks.append(preflight.check_plans(plans))
+    feasible = [p for p in plans.values() if p is not None]
+    if len(feasible) == len(plans):
+        outbound = plans["outbound"]
+        assert outbound is not None
+        f.planned_path = np.asarray(outbound.path)
+        f.recorder.plan([p.length_m for p in feasible], [p.energy_j for p in feasible])
+        extra_s = 2 * dock[2] / min(cfg.mission.takeoff_speed_m_s, cfg.mission.land_speed_m_s) + 10.0
+        needed = preflight.mission_energy_j([p.energy_j for p in feasible], cfg.mission.hover_s, extra_s,
+                                            cfg.safety.hover_power_w)
+        budget = preflight.BatteryBudget(cfg.safety.battery_capacity_wh, cfg.safety.hover_power_w,
+                                         cfg.safety.battery_reserve_pct)
+        checks.append(preflight.check_battery(f.snapshot(), needed, budget))
+    reports = parts.actions.read_failsafe_params()
+    f.recorder.param_reports = reports
+    checks.append(preflight.check_params(reports))
+    for c in checks:
+        f.emit("preflight", f"{c.name}: {'ok' if c.ok else 'FAIL'}: {c.detail}", check=c.name, ok=c.ok)
+    failed = [c for c in checks if not c.ok]
+    if failed:
+        raise PreflightError("; ".join(f"{c.name}: {c.detail}" for c in failed))
+    f.plans = plans
+
+
+def wait_armable(f: Flight) -> None:
+    cfg = f.parts.cfg
+    f.set_state(MissionState.WAITING_ARMABLE, "waiting until armable")
+    deadline = f.now() + cfg.mission.armable_deadline_s
+    while True:
+        snap = f.snapshot()
+        check = preflight.check_armable(snap)
+        fresh = preflight.check_telemetry(snap, cfg.safety.telemetry_timeout_s)
+        if check.ok and fresh.ok:
+            f.emit("preflight", "armable: ok", check="armable", ok=True)
+            return
+        if f.now() >= deadline:
+            detail = check.detail if not check.ok else fresh.detail
+            raise PreflightError(f"not armable within {cfg.mission.armable_deadline_s:g} s: {detail}")
+        if f.parts.stop.is_set():
+            raise PreflightError("stopped before arming")
+        f.sleep(0.1)
+
+
+def align(f: Flight) -> None:
+    """Fix the room frame: the pinned origin, or the flight controller's local origin seen from the dock."""
+    snap = f.snapshot()
+    yaw_deg = f.parts.cfg.frame.yaw_deg
+    if f.origin_m is not None:
+        alignment = FrameAlignment(vec3(f.origin_m), yaw_deg)
+        how = "pinned"
+    else:
+        assert snap.position_ned_m is not None
+        dock_floor = (f.dock_m[0], f.dock_m[1], 0.0)
+        alignment = FrameAlignment.from_dock(np.asarray(dock_floor), np.asarray(snap.position_ned_m), yaw_deg)
+        how = "aligned at the dock"
+    f.parts.telemetry.alignment = alignment
+    f.alignment = alignment
+    f.emit("state", f"frame {how}: origin {alignment.origin_m}, yaw {alignment.yaw_deg} deg",
+           origin_m=list(alignment.origin_m), yaw_deg=alignment.yaw_deg)
