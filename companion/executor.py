@@ -29,7 +29,7 @@ from companion.config import Config
 from companion.dialects.base import Dialect, DialectError
 from companion.failsafe_supervisor import FailsafeSupervisor
 from companion.flight_context import Flight, MissionAbort, Parts, PreflightError, vec3
-from companion.flight_summary import LinkSummary, MissionResult, SetpointSummary
+from companion.flight_summary import FlightSummary, LinkSummary, MissionResult, SetpointSummary
 from companion.flightlog import EventLog
 from companion.interfaces import Link, Planner, TelemetrySource
 from companion.map_updates import MapHolder
@@ -73,7 +73,12 @@ class Outcome:
     result: MissionResult
     exit_code: int
     reason: str
-    summary: dict[str, Any]  # FlightSummary.to_dict()
+    flight_summary: FlightSummary
+
+    @property
+    def summary(self) -> dict[str, Any]:
+        """The ``summary.json`` object."""
+        return self.flight_summary.to_dict()
 
 
 class Executor:
@@ -234,8 +239,8 @@ class Executor:
                 interval_error_p99_ms=float(np.percentile(intervals, 99) * 1e3) if len(intervals) else None),
             link=LinkSummary(loss_pct=lstats.loss_pct, errors=lstats.errors, signing=lstats.signing))
         summary = f.recorder.summary(end, map_name=self.room_map.name, map_path=self.map_path,
-                                     place=self.board.now.target, dialect=self.dialect.name).to_dict()
-        self.events.emit("summary", f"{result.value}: {reason}", **{k: v for k, v in summary.items()
-                                                                   if k in ("result", "exit_reason", "flown_length_m")})
+                                     place=self.board.now.target, dialect=self.dialect.name)
+        self.events.emit("summary", f"{result.value}: {reason}", result=result.value, exit_reason=reason,
+                         flown_length_m=summary.flown_length_m)
         self.board.set(state, f"{result.value}: {reason}")
         return Outcome(result, code, reason, summary)

@@ -14,6 +14,7 @@ import numpy as np
 
 from companion.config import PlannerSettings
 from companion.setpoints import LineTrajectory
+from mission.roommap import RoomMap
 from mission.safety import SafetyProfile
 
 Vec3 = tuple[float, float, float]
@@ -23,12 +24,14 @@ class PlanningError(Exception):
     """No plan could be made (planner missing, bad input, or no feasible path); one-line ``str``."""
 
 
-def plan_leg(room_map: Any, start_m: Vec3, goal_m: Vec3, settings: PlannerSettings, profile: SafetyProfile,
+def plan_leg(room_map: RoomMap, start_m: Vec3, goal_m: Vec3, settings: PlannerSettings, profile: SafetyProfile,
              *, replan: bool = False) -> Any:
     """Plan start -> goal with the configured algorithm; returns a feasible ``PlanResult``.
 
     In flight (``replan=True``) the smaller replanning budget is used so that it finishes within ~1 s.
-    Raises :class:`PlanningError` when the result is infeasible or the planner fails.
+    Raises :class:`PlanningError` when the result is infeasible or the planner fails. The result
+    satisfies :class:`companion.interfaces.Plan` (``PlanResult`` types its trajectory as optional, for
+    infeasible results, which this function never returns).
     """
     try:
         from mission.planner import PlannerConfig, plan_path

@@ -41,9 +41,8 @@ def battery_energy_used_j(snap: Snapshot) -> float | None:
     voltage; None when the telemetry has neither."""
     if snap.battery_energy_used_j is not None:
         return snap.battery_energy_used_j
-    consumed_mah = getattr(snap, "battery_consumed_mah", None)
-    if consumed_mah is not None and snap.battery_v is not None:
-        return float(consumed_mah) * MAH_TO_COULOMB * snap.battery_v
+    if snap.battery_consumed_mah is not None and snap.battery_v is not None:
+        return snap.battery_consumed_mah * MAH_TO_COULOMB * snap.battery_v
     return None
 
 

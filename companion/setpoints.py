@@ -12,6 +12,7 @@ from __future__ import annotations
 import logging
 import math
 import threading
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -19,6 +20,7 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
 from companion.clock import Clock
+from companion.interfaces import Link
 from mission.frames import FrameAlignment
 
 log = logging.getLogger(__name__)
@@ -217,7 +219,8 @@ class StreamStats:
 class Streamer:
     """Sends the current source's setpoint at ``rate_hz`` on the link from its own thread."""
 
-    def __init__(self, link: Any, clock: Clock, alignment_getter: Any, type_mask: int, rate_hz: float = 20.0,
+    def __init__(self, link: Link, clock: Clock, alignment_getter: Callable[[], FrameAlignment], type_mask: int,
+                 rate_hz: float = 20.0,
                  keep_intervals: int = 20000, realtime_priority: int = 0):
         self._link = link
         self._clock = clock

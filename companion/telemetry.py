@@ -57,6 +57,7 @@ class Snapshot:
     battery_pct: float | None = None  # 0..100
     battery_current_a: float | None = None
     battery_energy_used_j: float | None = None
+    battery_consumed_mah: float | None = None  # BATTERY_STATUS current_consumed
     landed_state: str = "UNKNOWN"
     prearm_ok: bool | None = None
     loss_pct: float = 0.0
@@ -163,6 +164,8 @@ class Telemetry:
                 values["battery_pct"] = float(bs.battery_remaining)
             if bs.energy_consumed >= 0:
                 values["battery_energy_used_j"] = bs.energy_consumed * 100.0  # hJ -> J
+            if bs.current_consumed >= 0:
+                values["battery_consumed_mah"] = float(bs.current_consumed)
             cells = [c for c in bs.voltages if c != 65535]
             if cells and "battery_v" not in values:
                 values["battery_v"] = sum(cells) / 1000.0

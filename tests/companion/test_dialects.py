@@ -88,3 +88,30 @@ def test_unknown_dialects():
         make_dialect("inav")
     with pytest.raises(DialectError, match="--dialect"):
         detect_dialect(8)
+
+
+def test_mode_tables_come_from_pymavlink():
+    from pymavlink import mavutil
+
+    from companion.dialects.modes import (
+        ardupilot_mode_name,
+        ardupilot_mode_number,
+        px4_is_offboard,
+        px4_mode_name,
+        px4_mode_numbers,
+    )
+
+    for name, (_base, main, sub) in mavutil.px4_map.items():
+        ours = f"AUTO.{name}" if main == mavutil.PX4_CUSTOM_MAIN_MODE_AUTO else name
+        assert px4_mode_numbers(ours) == (main, sub)
+        assert px4_mode_name(px4_custom_mode(main, sub)) == ours
+    # the two PX4 auto modes mavutil lacks, and unknown numbers
+    assert px4_mode_name(px4_custom_mode(4, 1)) == "AUTO.READY"
+    assert px4_mode_name(px4_custom_mode(4, 9)) == "AUTO.PRECLAND"
+    assert px4_mode_name(px4_custom_mode(4, 42)) == "AUTO.SUB42" and px4_mode_name(px4_custom_mode(99)) == "MAIN99"
+    assert px4_is_offboard(px4_custom_mode(6)) and not px4_is_offboard(px4_custom_mode(4, 3))
+    for number, name in mavutil.mode_mapping_acm.items():
+        assert ardupilot_mode_name(number) == name and ardupilot_mode_number(name) == number
+    assert ardupilot_mode_name(250) == "MODE250"
+    with pytest.raises(KeyError):
+        px4_mode_numbers("GUIDED")

@@ -41,6 +41,12 @@ def test_apartment_dock_armchair_dock(flight_factory):  # type: ignore[no-untype
     rc = f.fly("armchair")
     assert rc == 0, f.output()
     check_mission(f, f.room_map.places["armchair"], f.room_map.dock)
+    # plain `companion fly` ends with the summary table, the rows of summary.json
+    out, s = f.output(), f.summary()
+    assert f"flight {f.log_dir().name}" in out
+    for label, value in (("planned length", f"{s['planned_length_m']:.2f} m"),
+                         ("flown length", f"{s['flown_length_m']:.2f} m"), ("result", "completed")):
+        assert any(label in line and value in line for line in out.splitlines()), (label, value, out)
 
 
 @pytest.mark.slow
