@@ -1,7 +1,9 @@
 """The seed's Table 4 on our cost: several runs of several optimisers, with wall times.
 
 Shell code (it reads the clock). Lengths are of the verified path; infeasible runs count in the feasible
-percentage and are left out of the length statistics (they have no length a user could fly).
+percentage and are left out of the length statistics (they have no length a user could fly). "feasible %"
+counts every verified plan, whatever was flown; "optimiser feasible %" only the runs whose optimiser's own
+best passed the dense check (the rest flew a fallback: a verified seed or a route-smoothed spline).
 """
 
 from __future__ import annotations
@@ -31,7 +33,8 @@ def run_table(room_map: RoomMap, start: Point, goal: Point, algorithms: list[str
         task = progress.add_task("bench", total=runs * len(algorithms))
     try:
         for name in algorithms:
-            lengths, times, evals, feasible = [], [], [], 0
+            lengths, times, evals, feasible, own = [], [], [], 0, 0
+            flown: dict[str, int] = {}
             for i in range(runs):
                 seed = first_seed + i
                 config = PlannerConfig(algorithm=name, population=population, iterations=iterations,
@@ -41,6 +44,8 @@ def run_table(room_map: RoomMap, start: Point, goal: Point, algorithms: list[str
                 result = plan_path(room_map, start, goal, config, np.random.default_rng(seed))
                 times.append(time.perf_counter() - t0)
                 evals.append(result.evaluations)
+                own += result.optimiser_feasible
+                flown[result.candidate] = flown.get(result.candidate, 0) + 1
                 if result.feasible:
                     feasible += 1
                     lengths.append(result.length_m)
@@ -50,6 +55,8 @@ def run_table(room_map: RoomMap, start: Point, goal: Point, algorithms: list[str
                 "algorithm": name,
                 "runs": runs,
                 "feasible_pct": 100.0 * feasible / runs,
+                "optimiser_feasible_pct": 100.0 * own / runs,
+                "candidates": flown,
                 "best_m": min(lengths) if lengths else None,
                 "mean_m": statistics.fmean(lengths) if lengths else None,
                 "median_m": statistics.median(lengths) if lengths else None,
@@ -75,11 +82,12 @@ def format_markdown(table: dict[str, Any]) -> str:
     lines = [f"map `{table['map']}`, {table['runs']} runs each, population {table['population']}, "
              f"route seeding {'on' if table['seed_route'] else 'off'}",
              "",
-             "| algorithm | best [m] | mean [m] | median [m] | std [m] | worst [m] | feasible % | time/run [s] "
-             "| evaluations |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "| algorithm | best [m] | mean [m] | median [m] | std [m] | worst [m] | feasible % "
+             "| optimiser feasible % | time/run [s] | evaluations |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for r in table["rows"]:
         lines.append(f"| {r['algorithm']} | {f(r['best_m'])} | {f(r['mean_m'])} | {f(r['median_m'])} | "
-                     f"{f(r['std_m'])} | {f(r['worst_m'])} | {r['feasible_pct']:.0f} | {r['time_mean_s']:.2f} | "
+                     f"{f(r['std_m'])} | {f(r['worst_m'])} | {r['feasible_pct']:.0f} | "
+                     f"{r.get('optimiser_feasible_pct', r['feasible_pct']):.0f} | {r['time_mean_s']:.2f} | "
                      f"{r['evaluations']} |")
     return "\n".join(lines)

@@ -92,7 +92,9 @@ def build_parser() -> argparse.ArgumentParser:
     plot = sub.add_parser("plot", help="3D and top views, convergence and velocity plots of a plan JSON")
     plot.add_argument("plan_json", metavar="PLAN.json")
     plot.add_argument("--out", default="plots", help="output folder (default: plots/)")
-    plot.add_argument("--map", dest="map_path", help="map file (default: config/rooms/<map>.yaml)")
+    plot.add_argument("--map", dest="map_path",
+                      help="map file (default: the plan's map_path, else <map>.yaml beside the plan or in "
+                      "config/rooms)")
     return parser
 
 
@@ -148,6 +150,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     with progress_reporter(f"{args.algorithm} on {room_map.name}", total, enabled=not quiet) as report:
         result = plan_path(room_map, start, goal, config, np.random.default_rng(args.seed), progress=report)
     payload = result.to_json_dict()
+    payload["map_path"] = str(Path(args.map).resolve())  # so that `mission plot` finds the map again
     if args.json_out == "-":
         json.dump(payload, sys.stdout)
         sys.stdout.write("\n")

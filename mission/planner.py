@@ -1,8 +1,16 @@
-"""Plan a path: WCA-HS (or a baseline) over K spline waypoints, seeded from a free-space route.
+"""Plan a path: WCA-HS (or a baseline) over K spline waypoints, seeded from free-space corridors.
 
 ``plan_path`` is the one entry point the CLI, the benchmarks and the companion daemon use. It never
 reports a path as feasible unless the independent dense check (:func:`mission.verify.verify_path`,
 points at most 1 cm apart, exact distances to every obstacle) passes.
+
+With route seeding on (the default), the route search looks for up to ``PlannerConfig.corridors`` routes
+through different corridors (:mod:`mission.corridors`); the shortest corridor's verified seed sets K and
+seeds most of the seeded part of the population, corridors at most 15 % longer seed the rest
+(:mod:`mission.seeding`). What is flown (``PlanResult.candidate``): the optimiser's best if it verifies
+("optimiser"), else the shortest verified seed ("route-seed" or "route-smoothed"), else a route-smoothed
+spline along the corridors in order ("route-smoothed"); "none" if nothing verifies. With route seeding off
+(the seed paper's setup) there is no fallback.
 """
 
 from __future__ import annotations
@@ -14,6 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .broadphase import ClearanceField
+from .corridors import Corridor, find_corridors, spline_on_band
 from .cost import CostWeights, PathCost
 from .energy import VehicleModel, flight_energy_j
 from .errors import PlanningInputError
@@ -22,13 +31,12 @@ from .graph import free_route
 from .optim.registry import ALGORITHMS, make_optimizer
 from .roommap import Point, RoomMap
 from .safety import NORMAL, SafetyProfile
+from .seeding import MAX_WAYPOINTS, SEED_WAYPOINTS, Seed, corridor_seeds, route_waypoint_candidates, seeded_population
 from .spline import resample_polyline
 from .trajectory import Trajectory, time_path
-from .verify import dense_spline_points, verify_path
+from .verify import VerifyResult, dense_spline_points, verify_path
 
 Progress = Callable[[int, float], bool | None]
-SEED_WAYPOINTS = 5
-MAX_WAYPOINTS = 24
 PATH_SPACING_M = 0.049  # the JSON path is <= 0.05 m apart even after rounding to 0.1 mm
 
 
@@ -45,6 +53,7 @@ class PlannerConfig:
     seed: int = 0
     seed_route: bool = True  # seed part of the harmony memory from a free-space route
     seeded_fraction: float = 0.2
+    corridors: int = 3  # routes through different corridors the route search looks for (route seeding on)
     weights: CostWeights = field(default_factory=CostWeights)
 
     def __post_init__(self) -> None:
@@ -55,6 +64,8 @@ class PlannerConfig:
                 raise PlanningInputError(f"--{name.replace('_', '-')}: must be >= 1 (got {getattr(self, name)})")
         if self.iterations is not None and self.iterations < 1:
             raise PlanningInputError(f"--iterations: must be >= 1 (got {self.iterations})")
+        if self.corridors < 1:
+            raise PlanningInputError(f"--corridors: must be >= 1 (got {self.corridors})")
         if self.waypoints is not None and not 1 <= self.waypoints <= 60:
             raise PlanningInputError(f"--waypoints: must be in 1..60 (got {self.waypoints})")
 
@@ -81,6 +92,11 @@ class PlanResult:
     profile: SafetyProfile
     seeded: bool
     reason: str = ""
+    candidate: str = "optimiser"  # what was flown: "optimiser", "route-seed", "route-smoothed" or "none"
+    corridor: int = -1  # rank (by route length, 0 the shortest) of the corridor it came from; -1 unseeded
+    corridors_tried: int = 0
+    optimiser_feasible: bool = False  # the optimiser's own best passed the dense check
+    map_source: str = "<memory>"  # the map file the plan was made on (RoomMap.source)
 
     @property
     def duration_s(self) -> float:
@@ -112,39 +128,19 @@ class PlanResult:
                         "tilt_max_deg": self.profile.tilt_max_deg, "floor_m": self.profile.floor_m},
             "seeded_from_route": self.seeded,
             "reason": self.reason,
+            "candidate": self.candidate,
+            "corridor": self.corridor,
+            "corridors_tried": self.corridors_tried,
+            "optimiser_feasible": self.optimiser_feasible,
+            **({"map_path": self.map_source} if self.map_source != "<memory>" else {}),
         }
-
-
-def _seed_candidates(route: FloatArray, k: int) -> list[FloatArray]:
-    """Ways of putting k waypoints on a route polyline: evenly by arc length, and corners first."""
-    dense = resample_polyline(route, 0.01)
-    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(dense, axis=0), axis=1))])
-    even = dense[np.searchsorted(s, np.linspace(0, s[-1], k + 2)[1:-1]).clip(0, len(dense) - 1)]
-    out = [even]
-    corners = route[1:-1]
-    if 0 < len(corners) <= k:
-        rs = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(route, axis=0), axis=1))])
-        fill = k - len(corners)
-        # spread the remaining waypoints over the longest legs
-        legs = np.diff(rs)
-        extra = np.zeros(len(legs), dtype=int)
-        for _ in range(fill):
-            extra[int(np.argmax(legs / (extra + 1)))] += 1
-        pts = []
-        for i in range(len(legs)):
-            a, b = route[i], route[i + 1]
-            for j in range(extra[i]):
-                pts.append(a + (b - a) * (j + 1) / (extra[i] + 1))
-            if i + 1 < len(route) - 1:
-                pts.append(route[i + 1])
-        out.append(np.array(pts))
-    return out
 
 
 def choose_seed(room_map: RoomMap, start: FloatArray, goal: FloatArray, profile: SafetyProfile,
                 field_: ClearanceField, weights: CostWeights, k_fixed: int | None,
                 ) -> tuple[int, FloatArray | None, FloatArray | None]:
-    """K and a feasible seed (K, 3) from a free-space route, or (K, None, route) if none was found."""
+    """K and a feasible seed (K, 3) on the grid's shortest route, or (K, None, route) if none was found
+    (the single-corridor seeding of earlier versions, kept for the benchmarks that compare with it)."""
     route = free_route(field_, start, goal, margin_m=weights.sample_margin_m + 0.01)
     k_min = k_fixed if k_fixed is not None else SEED_WAYPOINTS
     if route is None:
@@ -152,7 +148,7 @@ def choose_seed(room_map: RoomMap, start: FloatArray, goal: FloatArray, profile:
     k_values = [k_fixed] if k_fixed is not None else range(k_min, MAX_WAYPOINTS + 1)
     for k in k_values:
         cost = PathCost(room_map, start, goal, k, profile, weights, field_)
-        for cand in _seed_candidates(route, k):
+        for cand in route_waypoint_candidates(route, k):
             if len(cand) != k:
                 continue
             c = float(cost(cand.reshape(1, -1))[0])
@@ -174,47 +170,67 @@ def plan_path(room_map: RoomMap, start: Point | FloatArray, goal: Point | FloatA
     rng = rng if rng is not None else np.random.default_rng(config.seed)
     t0 = clock()
     field_ = ClearanceField.build(room_map, profile)
-    seed_wp: FloatArray | None = None
+    weights = config.weights
+    corridors: list[Corridor] = []
+    seeds: list[Seed] = []
     k = config.waypoints or SEED_WAYPOINTS
+    band_margin = weights.sample_margin_m + 0.02
     if config.seed_route:
-        k, seed_wp, _ = choose_seed(room_map, start_m, goal_m, profile, field_, config.weights,
-                                    config.waypoints)
-    cost = PathCost(room_map, start_m, goal_m, k, profile, config.weights, field_)
+        corridors = find_corridors(field_, start_m, goal_m, config.corridors, weights.sample_margin_m + 0.01)
+        k, seeds = corridor_seeds(room_map, start_m, goal_m, profile, field_, weights, corridors,
+                                  config.waypoints, band_margin)
+    cost = PathCost(room_map, start_m, goal_m, k, profile, weights, field_)
     bounds = cost.bounds
     initial = None
-    if seed_wp is not None:
-        n_seeded = max(1, int(round(config.seeded_fraction * config.population)))
-        base = seed_wp.reshape(1, -1)
-        jitter = rng.normal(0.0, 0.05, (n_seeded - 1, base.shape[1]))
-        initial = bounds.clip(np.concatenate([base, base + jitter]))
+    if seeds:
+        initial = bounds.clip(seeded_population(seeds, config.population, config.seeded_fraction, 3 * k, rng))
     optimizer = make_optimizer(config.algorithm, population=config.population, iterations=config.iterations,
                                hs_iterations=config.hs_iterations)
     result = optimizer.minimize(cost, bounds, rng, initial=initial, callback=progress)
-    candidates = [result.best_x.reshape(k, 3)]
-    if seed_wp is not None:
-        candidates.append(seed_wp)
-    chosen = None
-    for wp in candidates:
-        points = dense_spline_points(start_m, wp, goal_m)
-        check = verify_path(room_map, points, profile)
-        if check.ok:
-            chosen = (wp, points, check)
-            break
-    elapsed = clock() - t0
+    best = result.best_x.reshape(k, 3)
+    points = dense_spline_points(start_m, best, goal_m)
+    check = verify_path(room_map, points, profile)
+    optimiser_ok = check.ok
+    chosen: tuple[FloatArray, FloatArray, VerifyResult, str, int] | None = None
+    if check.ok:
+        chosen = (best, points, check, "optimiser", seeds[0].corridor if seeds else -1)
+    else:
+        chosen = _fallback(room_map, field_, start_m, goal_m, profile, seeds, corridors, band_margin)
     if chosen is None:
-        wp = candidates[0]
-        points = dense_spline_points(start_m, wp, goal_m)
-        check = verify_path(room_map, points, profile)
+        elapsed = clock() - t0
         return PlanResult(room_map.name, config.algorithm, config.seed, False, check.length_m,
-                          float(result.best_cost), wp, resample_polyline(points, PATH_SPACING_M), result.evaluations,
-                          elapsed, list(result.history), check.min_clearance_m, check.min_margin_m, None, 0.0,
-                          start_m, goal_m, profile, seed_wp is not None,
-                          reason=f"no feasible path found: {check.describe()}")
-    wp, points, check = chosen
+                          float(result.best_cost), best, resample_polyline(points, PATH_SPACING_M),
+                          result.evaluations, elapsed, list(result.history), check.min_clearance_m,
+                          check.min_margin_m, None, 0.0, start_m, goal_m, profile, bool(seeds),
+                          reason=f"no feasible path found: {check.describe()}", candidate="none",
+                          corridors_tried=len(corridors), optimiser_feasible=False, map_source=room_map.source)
+    wp, points, check, candidate, corridor = chosen
     trajectory = time_path(points, profile.v_max_m_s, profile.a_max_m_s2, profile.tilt_max_deg)
     energy = flight_energy_j(trajectory, VehicleModel())
+    path_cost = PathCost(room_map, start_m, goal_m, len(wp), profile, weights, field_) if len(wp) != k else cost
     elapsed = clock() - t0
     return PlanResult(room_map.name, config.algorithm, config.seed, True, check.length_m,
-                      float(cost(wp.reshape(1, -1))[0]), wp, resample_polyline(points, PATH_SPACING_M),
+                      float(path_cost(wp.reshape(1, -1))[0]), wp, resample_polyline(points, PATH_SPACING_M),
                       result.evaluations, elapsed, list(result.history), check.min_clearance_m,
-                      check.min_margin_m, trajectory, energy, start_m, goal_m, profile, seed_wp is not None)
+                      check.min_margin_m, trajectory, energy, start_m, goal_m, profile, bool(seeds),
+                      candidate=candidate, corridor=corridor, corridors_tried=len(corridors),
+                      optimiser_feasible=optimiser_ok, map_source=room_map.source)
+
+
+def _fallback(room_map: RoomMap, field_: ClearanceField, start_m: FloatArray, goal_m: FloatArray,
+              profile: SafetyProfile, seeds: list[Seed], corridors: list[Corridor], band_margin_m: float,
+              ) -> tuple[FloatArray, FloatArray, VerifyResult, str, int] | None:
+    """The shortest verified seed, else the first corridor's route-smoothed spline that verifies."""
+    best = None
+    for seed in seeds:  # every seed was verified when it was made; check again for the numbers
+        points = dense_spline_points(start_m, seed.waypoints_m, goal_m)
+        check = verify_path(room_map, points, profile)
+        if check.ok and (best is None or check.length_m < best[2].length_m):
+            best = (seed.waypoints_m, points, check, seed.kind, seed.corridor)
+    if best is not None:
+        return best
+    for rank, corridor in enumerate(corridors):
+        smoothed = spline_on_band(room_map, field_, corridor, start_m, goal_m, profile, band_margin_m)
+        if smoothed is not None:
+            return (*smoothed, "route-smoothed", rank)
+    return None

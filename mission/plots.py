@@ -30,15 +30,31 @@ def _load_plan(path: Path) -> dict:
     return data
 
 
+def map_candidates(plan: dict, plan_path: Path) -> list[Path]:
+    """Where the plan's map may be, in order: its ``map_path`` as stored (absolute, or relative to the plan
+    file's folder, then to the working directory), that file's name beside the plan and in config/rooms
+    (of the working directory, then of this checkout), then ``<map>.yaml`` in those folders."""
+    rooms = [Path("config/rooms"), Path(__file__).resolve().parent.parent / "config" / "rooms"]
+    out: list[Path] = []
+    stored = plan.get("map_path")
+    if isinstance(stored, str) and stored:
+        p = Path(stored)
+        out += [p] if p.is_absolute() else [plan_path.parent / p, p]
+        out += [plan_path.parent / p.name] + [r / p.name for r in rooms]
+    name = f"{plan['map']}.yaml"
+    out += [plan_path.parent / name] + [r / name for r in rooms]
+    return list(dict.fromkeys(out))
+
+
 def _find_map(plan: dict, plan_path: Path, map_path: Path | None) -> RoomMap:
     if map_path is not None:
         return load_map(map_path)
-    for candidate in (Path("config/rooms") / f"{plan['map']}.yaml",
-                      plan_path.parent / f"{plan['map']}.yaml",
-                      Path(__file__).resolve().parent.parent / "config" / "rooms" / f"{plan['map']}.yaml"):
-        if candidate.exists():
+    for candidate in map_candidates(plan, plan_path):
+        if candidate.is_file():
             return load_map(candidate)
-    raise MissionError(f"{plan_path}: map {plan['map']!r} not found; give --map")
+    where = plan.get("map_path") or f"{plan['map']}.yaml"
+    raise MissionError(f"{plan_path}: map: {where!r} not found beside the plan, in the working directory or in "
+                       "config/rooms; give --map")
 
 
 def draw_obstacles_top(ax, room_map: RoomMap) -> None:  # type: ignore[no-untyped-def]
