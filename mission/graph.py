@@ -147,20 +147,30 @@ def _astar(free, penalty, h_weight, start, goal, neighbours, origin, step, thres
 
 
 def push_free(field: ClearanceField, points: FloatArray, target_m: float, iterations: int = 30) -> FloatArray:
-    """Move points (N, 3) up the clearance gradient until their margin reaches ``target_m``."""
+    """Move points (N, 3) up the clearance gradient until their margin reaches ``target_m``.
+
+    A step is taken only where it raises the point's margin; elsewhere the point stays and its step is
+    halved (in a pinch between two obstacles the gradient flips sides, and a full step would jump across
+    a narrow free band), so no point ever ends less clear than it started."""
     pts = np.array(points, dtype=float)
     eps = 1e-3
     offsets = np.concatenate([np.eye(3), -np.eye(3)]) * eps
+    m = field_margins(field, pts)
+    scale = np.ones(len(pts))
     for _ in range(iterations):
-        m = field_margins(field, pts)
-        low = m < target_m
-        if not np.any(low):
+        low = np.flatnonzero((m < target_m) & (scale > 0.01))
+        if len(low) == 0:
             break
         probe = field_margins(field, pts[low][:, None, :] + offsets[None])
         grad = (probe[:, :3] - probe[:, 3:]) / (2 * eps)
         norm = np.linalg.norm(grad, axis=1, keepdims=True)
         grad = np.where(norm > 1e-9, grad / np.maximum(norm, 1e-9), 0.0)
-        pts[low] += grad * np.clip(target_m - m[low], 0.005, 0.05)[:, None]
+        trial = pts[low] + grad * (np.clip(target_m - m[low], 0.005, 0.05) * scale[low])[:, None]
+        new = field_margins(field, trial)
+        better = new > m[low]
+        pts[low[better]] = trial[better]
+        m[low[better]] = new[better]
+        scale[low[~better]] *= 0.5
     return pts
 
 

@@ -91,3 +91,30 @@ def test_bench_prints_a_table_and_writes_json(tmp_path):
     assert "| wca-hs |" in proc.stdout and "| de |" in proc.stdout
     rows = json.loads(out.read_text())["rows"]
     assert [r["algorithm"] for r in rows] == ["wca-hs", "de"] and all(r["runs"] == 2 for r in rows)
+
+
+def test_plot_finds_the_map_from_the_plan_and_says_so_when_it_cannot(tmp_path, capsys):
+    from mission.cli import main
+
+    maps = tmp_path / "maps"
+    maps.mkdir()
+    custom = maps / "my-room.yaml"
+    custom.write_text((ROOMS / "paper-35.yaml").read_text().replace("name: paper-35", "name: my-room"))
+    plan = tmp_path / "plans" / "p.json"
+    assert main(["plan", str(custom), "--iterations", "20", "--hs-iterations", "5", "--quiet",
+                 "--json", str(plan)]) == 0
+    data = json.loads(plan.read_text())
+    assert data["map"] == "my-room" and Path(data["map_path"]) == custom.resolve()
+    assert data["candidate"] in ("optimiser", "route-seed", "route-smoothed") and data["corridors_tried"] >= 1
+    assert main(["plot", str(plan), "--out", str(tmp_path / "plots")]) == 0  # not in config/rooms: map_path
+    assert len(list((tmp_path / "plots").glob("my-room-*.png"))) == 4
+    moved = tmp_path / "moved"
+    moved.mkdir()
+    custom.rename(moved / "my-room.yaml")
+    (moved / "p.json").write_text(plan.read_text())
+    assert main(["plot", str(moved / "p.json"), "--out", str(tmp_path / "plots2")]) == 0  # beside the plan
+    capsys.readouterr()
+    (moved / "my-room.yaml").unlink()
+    assert main(["plot", str(moved / "p.json"), "--out", str(tmp_path / "plots3")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "not found" in err and "--map" in err
