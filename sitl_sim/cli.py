@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import logging
 import sys
+from collections.abc import Callable
 from typing import NoReturn
 
 import numpy as np
@@ -52,6 +53,19 @@ def _instance(text: str) -> int:
     return value
 
 
+def _int_in(low: int, high: int) -> Callable[[str], int]:
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"must be {low}..{high}: {text!r}")
+        return value
+
+    return parse
+
+
 def _nonneg(text: str) -> float:
     try:
         value = float(text)
@@ -67,10 +81,14 @@ def build_parser() -> argparse.ArgumentParser:
     grammar = doc[doc.index("Grammar"):] if "Grammar" in doc else doc
     p = _Parser(prog=PROG, description="Simulated PX4/ArduPilot quadrotor speaking MAVLink 2 over UDP "
                 "where PX4 SITL does: API link binds 14580+N and sends to 14540+N, ground-station link "
-                "binds 18570+N and sends to 14550+N.",
+                "binds 18570+N and sends to 14550 (every instance); system id N+1.",
                 epilog="Fault g" + grammar[1:], formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--map", required=True, help="room map YAML (the vehicle starts under its dock)")
     p.add_argument("--instance", type=_instance, default=0, help="port offset N as PX4 (default 0)")
+    p.add_argument("--sysid", type=_int_in(1, 255), default=None, metavar="ID",
+                   help="MAVLink system id (default N+1, as PX4 SITL)")
+    p.add_argument("--gcs-port", type=_int_in(1, 65535), default=None, metavar="PORT",
+                   help="send the ground-station link here instead of 14550 (tests running side by side)")
     p.add_argument("--speedup", type=_positive, default=1.0, help="simulated seconds per wall second")
     p.add_argument("--dialect", choices=sorted(DIALECTS), default="px4")
     p.add_argument("--fault", action="append", default=[], metavar="SPEC", help="inject a fault (below)")
@@ -96,7 +114,11 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _main(argv: list[str] | None) -> int:
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.sysid is None and args.instance > 254:
+        parser.error(f"--instance {args.instance} has no default system id (N+1 > 255): give --sysid")
+    system_id = args.sysid if args.sysid is not None else args.instance + 1
     logging.basicConfig(level=getattr(logging, args.log_level.upper()), stream=sys.stderr,
                         format=f"{PROG}: %(levelname)s %(name)s: %(message)s")
     try:
@@ -114,10 +136,10 @@ def _main(argv: list[str] | None) -> int:
     vehicle = QuadrotorVehicle(room_map=true_map, start_position_m=(dock[0], dock[1], 0.0),
                                rng=np.random.default_rng(args.seed + 1))
     commander = Commander(vehicle, CommanderConfig(dialect=DIALECTS[args.dialect],
-                                                   estimator_init_s=args.estimator_delay))
+                                                   estimator_init_s=args.estimator_delay, system_id=system_id))
     endpoint = Endpoint(commander, plan, rng, key, signing_timestamp_now() if key else 0,
                         fault_control=args.fault_control)
-    ports = Ports.for_instance(args.instance)
+    ports = Ports.for_instance(args.instance, args.gcs_port)
     try:
         udp = UdpEndpoint(endpoint, ports, args.bind, args.speedup)
     except OSError as exc:
@@ -126,8 +148,8 @@ def _main(argv: list[str] | None) -> int:
         return 1
     udp.install_signal_handlers()
     sys.stderr.write(f"{PROG}: ready, API udp {args.bind}:{ports.api_bind} -> {ports.api_peer}, GCS udp "
-                     f"{args.bind}:{ports.gcs_bind} -> {ports.gcs_peer} ({args.dialect}, speedup "
-                     f"{args.speedup:g}{', signed' if key else ''})\n")
+                     f"{args.bind}:{ports.gcs_bind} -> {ports.gcs_peer}, system {system_id} ({args.dialect}, "
+                     f"speedup {args.speedup:g}{', signed' if key else ''})\n")
     sys.stderr.flush()
     udp.run(args.duration)
     logging.getLogger(__name__).info("stats %s", endpoint.stats())

@@ -1,15 +1,14 @@
-"""The flight controller's commander: arming, modes, failsafes and MAVLink command handling (pure).
+"""The flight controller's commander: arming, modes, failsafes and takeoff/land/RTL tasks (pure).
 
 No sockets and no clock: every entry point takes the simulated time ``now_s``. The commander reads the
-vehicle's state, drives it with :class:`~sitl_sim.types.Setpoint` values (room frame, ENU) and answers
-MAVLink messages with pymavlink message objects that the endpoint encodes. PX4 behaviour by default;
+vehicle's state and drives it with :class:`~sitl_sim.types.Setpoint` values (room frame, ENU);
+:mod:`sitl_sim.handlers` (above it) turns MAVLink messages into its calls. PX4 behaviour by default;
 ``Dialect`` ARDUPILOT switches to ArduPilot Copter's (GUIDED, GUID_TIMEOUT, its parameter names).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
@@ -18,47 +17,26 @@ from mission.frames import FrameAlignment
 
 from . import telemetry as tm
 from .failsafe import FailsafeAction, ap_gcs_action, battery_level, dll_action, obl_action
-from .modes import PX4, Dialect, Mode
+from .modes import Mode
 from .offboard import LocalNedTarget, TargetRejected, decode_target
 from .params import ARDUPILOT_PARAMS, PX4_PARAMS, ParamStore
+from .protocol import (
+    ACCEPTED,
+    DENIED,
+    FAILED,
+    SEV_CRITICAL,
+    SEV_INFO,
+    SEV_NOTICE,
+    SEV_WARNING,
+    TEMPORARILY_REJECTED,
+    CommanderConfig,
+    Counters,
+    LinkSession,
+)
 from .tasks import GotoTask, HoldTask, LandTask, TakeoffTask, Task
 from .types import Setpoint, VehicleModel, VehicleState
 
 _IDENTITY = FrameAlignment()
-ACCEPTED, TEMPORARILY_REJECTED, DENIED, UNSUPPORTED, FAILED = 0, 1, 2, 3, 4
-FORCE_MAGIC = 21196
-SEV_CRITICAL, SEV_WARNING, SEV_NOTICE, SEV_INFO = 2, 4, 5, 6
-
-CMD_NAV_RTL, CMD_NAV_LAND, CMD_NAV_TAKEOFF = 20, 21, 22
-CMD_DO_SET_MODE, CMD_DO_REPOSITION = 176, 192
-CMD_GET_HOME_POSITION, CMD_ARM_DISARM, CMD_INJECT_FAILURE = 410, 400, 420
-CMD_SET_MESSAGE_INTERVAL, CMD_REQUEST_MESSAGE, CMD_REQUEST_CAPABILITIES = 511, 512, 520
-
-
-@dataclass(frozen=True)
-class CommanderConfig:
-    dialect: Dialect = PX4
-    estimator_init_s: float = 2.0  # the position estimate is valid this long after boot
-    system_id: int = 1
-    component_id: int = 1
-
-
-@dataclass
-class LinkSession:
-    """Per-link state the commander keeps: stream rates and who is on the other side."""
-
-    name: str
-    scheduler: tm.StreamScheduler
-    last_gcs_heartbeat_s: float | None = None
-
-
-@dataclass
-class Counters:
-    foreign_target: int = 0  # messages for another system/component
-    bad_setpoints: int = 0  # rejected SET_POSITION_TARGET_LOCAL_NED
-    bad_commands: int = 0  # absurd command parameters (NaN, out of range)
-    unsupported_commands: int = 0
-    by_reason: dict[str, int] = field(default_factory=dict)
 
 
 class Commander:
@@ -88,7 +66,6 @@ class Commander:
         # offboard / GUIDED setpoint stream
         self._offboard_sp: Setpoint | None = None
         self._sp_last_s: float | None = None
-        self._sp_stream_start_s: float | None = None
         self._guided_target_s: float | None = None
         self._dll_lost = False
         self._last_gcs_s: float | None = None
@@ -109,10 +86,12 @@ class Commander:
         return bool(self.vehicle.state.landed) or self._land_detected_s >= 1.0
 
     def offboard_signal_ok(self, now_s: float) -> bool:
-        """PX4's proof of life: setpoints faster than 2 Hz for about a second, the latest fresh."""
-        if self._sp_last_s is None or self._sp_stream_start_s is None:
+        """PX4's offboard check: the latest setpoint is younger than COM_OF_LOSS_T (s) and the estimate
+        it needs (local position / velocity) is valid. One fresh setpoint is enough to enter OFFBOARD;
+        the stream (PX4 asks for > 2 Hz) keeps the signal alive, its loss is COM_OBL_RC_ACT."""
+        if self._sp_last_s is None:
             return False
-        return now_s - self._sp_last_s <= 0.5 and now_s - self._sp_stream_start_s >= 0.9
+        return now_s - self._sp_last_s < self._p("COM_OF_LOSS_T") and self.position_valid(now_s)
 
     def arming_denial(self, now_s: float) -> str | None:
         """Why arming is refused now (pre-arm checks), or None."""
@@ -196,10 +175,10 @@ class Commander:
         """Switch modes as commanded; returns the MAV_RESULT."""
         state = self.vehicle.state
         yaw = float(state.euler_rad[2])
-        if mode == Mode.OFFBOARD and self.dialect.is_px4 and not self.offboard_signal_ok(now_s):
-            return TEMPORARILY_REJECTED
         if mode in (Mode.OFFBOARD, Mode.TAKEOFF, Mode.RTL, Mode.HOLD) and not self.position_valid(now_s):
             return DENIED if self.dialect.is_px4 else FAILED
+        if mode == Mode.OFFBOARD and self.dialect.is_px4 and not self.offboard_signal_ok(now_s):
+            return TEMPORARILY_REJECTED
         if mode == Mode.TAKEOFF:
             self.mode = mode
             if self.armed:
@@ -366,7 +345,7 @@ class Commander:
         # offboard / guided setpoint loss
         if self.armed and self.mode == Mode.OFFBOARD and self._offboard_sp is not None:
             age = math.inf if self._sp_last_s is None else now_s - self._sp_last_s
-            if self.dialect.is_px4 and age > self._p("COM_OF_LOSS_T"):
+            if self.dialect.is_px4 and age >= self._p("COM_OF_LOSS_T"):
                 act = obl_action(int(self._p("COM_OBL_RC_ACT")))
                 self.announce(SEV_CRITICAL, "Failsafe: no offboard")
                 self._offboard_sp = None
@@ -446,13 +425,6 @@ class Commander:
     # ------------------------------------------------------------------------------------------------
     # incoming messages
 
-    def handle(self, msg: mavlink.MAVLink_message, now_s: float, link: LinkSession
-               ) -> list[mavlink.MAVLink_message]:
-        """React to one decoded message; return the replies for the link it came on."""
-        from .handlers import handle_message  # local import keeps the module graph acyclic
-
-        return handle_message(self, msg, now_s, link)
-
     def note_gcs_heartbeat(self, now_s: float, link: LinkSession) -> None:
         link.last_gcs_heartbeat_s = now_s
         self._last_gcs_s = now_s
@@ -467,8 +439,6 @@ class Commander:
             self.counters.bad_setpoints += 1
             self.counters.by_reason[sp.name] = self.counters.by_reason.get(sp.name, 0) + 1
             return sp
-        if self._sp_last_s is None or now_s - self._sp_last_s > 0.5:
-            self._sp_stream_start_s = now_s
         self._sp_last_s = now_s
         if not self.dialect.is_px4:
             if self.mode != Mode.OFFBOARD or not self.armed or self.on_ground() and not self._took_off:

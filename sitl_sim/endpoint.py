@@ -6,7 +6,8 @@ thin shell that binds the UDP ports exactly where PX4 SITL has them and paces th
 wall clock (``speedup`` times faster than real time; every timestamp on the wire is simulated time).
 
 Links: 0 "api" (binds 14580+N, sends to 14540+N, PX4's onboard stream profile), 1 "gcs" (binds 18570+N,
-sends to 14550+N, PX4's normal profile). Each replies to whoever last wrote a valid message to it.
+sends to 14550 for every instance as PX4 does, or to the port given; PX4's normal profile). Each replies
+to whoever last wrote a valid message to it.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 from . import telemetry as tm
 from .commander import Commander
 from .faults import FaultPlan, FaultSpecError, parse_fault
+from .handlers import handle_message
 from .link import Link
 
 log = logging.getLogger(__name__)
@@ -44,9 +46,11 @@ class Ports:
     gcs_peer: int
 
     @classmethod
-    def for_instance(cls, instance: int) -> Ports:
+    def for_instance(cls, instance: int, gcs_peer: int | None = None) -> Ports:
+        """PX4 SITL's UDP ports of instance N: API 14580+N -> 14540+N, GCS 18570+N -> 14550 (shared by
+        every instance; ``gcs_peer`` overrides it)."""
         return cls(API_BIND_PORT + instance, API_PEER_PORT + instance, GCS_BIND_PORT + instance,
-                   GCS_PEER_PORT + instance)
+                   GCS_PEER_PORT if gcs_peer is None else gcs_peer)
 
 
 class Endpoint:
@@ -62,9 +66,10 @@ class Endpoint:
         self.faults = faults or FaultPlan()
         self.rng = rng if rng is not None else np.random.default_rng(0)
         px4 = commander.dialect.is_px4
+        ids = {"system_id": commander.config.system_id, "component_id": commander.config.component_id}
         self.links = [
-            Link("api", tm.ONBOARD_RATES_HZ if px4 else tm.ARDUPILOT_RATES_HZ, link_id=0),
-            Link("gcs", tm.NORMAL_RATES_HZ if px4 else tm.ARDUPILOT_RATES_HZ, link_id=1),
+            Link("api", tm.ONBOARD_RATES_HZ if px4 else tm.ARDUPILOT_RATES_HZ, link_id=0, **ids),
+            Link("gcs", tm.NORMAL_RATES_HZ if px4 else tm.ARDUPILOT_RATES_HZ, link_id=1, **ids),
         ]
         if signing_key is not None:
             for link in self.links:
@@ -137,7 +142,7 @@ class Endpoint:
                 self._fault_text(str(msg.text))
                 continue
             try:
-                replies = self.commander.handle(msg, self.now_s, link.session)
+                replies = handle_message(self.commander, msg, self.now_s, link.session)
             except Exception:  # a bug must not take the vehicle down with it
                 log.exception("%s: error handling %s", link.name, msg.get_type())
                 link.stats.malformed += 1
@@ -148,7 +153,7 @@ class Endpoint:
 
     def _setup_signing(self, msg: Any) -> None:
         """SETUP_SIGNING: honoured only while disarmed; the key is never logged or forwarded."""
-        if self.commander.armed or msg.target_system not in (0, 1):
+        if self.commander.armed or msg.target_system not in (0, self.commander.config.system_id):
             self._setup_signing_refused += 1
             self.commander.announce(SEV_WARNING, "signing: SETUP_SIGNING refused")
             return

@@ -1,5 +1,8 @@
 """MAVLink message and command dispatch for the :class:`~sitl_sim.commander.Commander` (pure).
 
+The layer above the commander: the endpoint hands each decoded message to :func:`handle_message`, which
+calls the commander's state machine and returns the replies.
+
 COMMAND_LONG and COMMAND_INT share one table; every command gets exactly one COMMAND_ACK addressed to
 the sender (UNSUPPORTED for what is not emulated). Messages for another system or component are dropped
 and counted.
@@ -8,12 +11,15 @@ and counted.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Any, TypeAlias
+from typing import Any, TypeAlias
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from . import telemetry as tm
-from .commander import (
+from .commander import Commander
+from .modes import Mode, px4_split
+from .offboard import LocalNedTarget
+from .protocol import (
     ACCEPTED,
     CMD_ARM_DISARM,
     CMD_DO_SET_MODE,
@@ -28,14 +34,11 @@ from .commander import (
     DENIED,
     FAILED,
     FORCE_MAGIC,
+    SEV_WARNING,
     TEMPORARILY_REJECTED,
     UNSUPPORTED,
+    LinkSession,
 )
-from .modes import Mode
-from .offboard import LocalNedTarget
-
-if TYPE_CHECKING:
-    from .commander import Commander, LinkSession
 
 Msg: TypeAlias = Any  # decoded pymavlink messages carry their fields as dynamic attributes
 MAV_TYPE_GCS = 6
@@ -53,6 +56,7 @@ def _for_us(c: Commander, msg: Msg) -> bool:
 
 
 def handle_message(c: Commander, msg: Msg, now_s: float, link: LinkSession) -> list[Msg]:
+    """React to one decoded message (simulated time ``now_s``); return the replies for its link."""
     kind = msg.get_type()
     if kind == "HEARTBEAT":
         if msg.get_srcSystem() != c.config.system_id or msg.type == MAV_TYPE_GCS:
@@ -91,9 +95,7 @@ def handle_message(c: Commander, msg: Msg, now_s: float, link: LinkSession) -> l
 
 
 def _split_custom_mode(c: Commander, custom_mode: int) -> tuple[int, int]:
-    if c.dialect.is_px4:
-        return (custom_mode >> 16) & 0xFF, (custom_mode >> 24) & 0xFF
-    return custom_mode, 0
+    return px4_split(custom_mode) if c.dialect.is_px4 else (custom_mode, 0)
 
 
 def _ack(msg: Msg, command: int, result: int) -> Msg:
@@ -165,18 +167,18 @@ def _arm_disarm(c: Commander, p: list[float], now_s: float) -> int:
             return ACCEPTED
         if not forced:
             if not c.on_ground():
-                c.announce(4, "Arming denied: not landed")
+                c.announce(SEV_WARNING, "Arming denied: not landed")
                 return DENIED
             reason = c.arming_denial(now_s)
             if reason is not None:
-                c.announce(4, f"Arming denied: {reason}")
+                c.announce(SEV_WARNING, f"Arming denied: {reason}")
                 return TEMPORARILY_REJECTED
         c.arm(now_s)
         return ACCEPTED
     if not c.armed:
         return ACCEPTED
     if not forced and not c.on_ground():
-        c.announce(4, "Disarming denied: not landed")
+        c.announce(SEV_WARNING, "Disarming denied: not landed")
         return DENIED
     c.disarm("forced" if forced else "external command")
     return ACCEPTED

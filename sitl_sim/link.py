@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from .commander import LinkSession
+from .protocol import LinkSession
 from .signing import enable_signing
 from .telemetry import StreamScheduler
 

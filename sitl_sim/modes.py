@@ -1,7 +1,10 @@
 """Flight modes and how each autopilot dialect encodes them in HEARTBEAT.custom_mode.
 
 The commander works with :class:`Mode` (what the vehicle does); a :class:`Dialect` turns it into the
-numbers a PX4 or ArduPilot client expects and parses DO_SET_MODE / SET_MODE requests back.
+numbers a PX4 or ArduPilot client expects and parses DO_SET_MODE / SET_MODE requests back. The numbers
+come from pymavlink's own tables (``mavutil.px4_map`` and ``mavutil.mode_mapping_acm``, the ones
+MAVProxy and pymavlink clients decode with). Written here only what those tables lack: PX4's AUTO.READY
+sub mode and the packing of PX4's main / sub mode into the custom_mode word.
 """
 
 from __future__ import annotations
@@ -9,9 +12,11 @@ from __future__ import annotations
 import enum
 from dataclasses import dataclass
 
+from pymavlink import mavutil
+
 
 class Mode(enum.Enum):
-    """Behaviour of the commander. PX4 names; ArduPilot equivalents in :data:`ARDUPILOT_MODES`."""
+    """Behaviour of the commander. PX4 names; the pymavlink names of each dialect are below."""
 
     HOLD = "hold"  # PX4 AUTO.LOITER, ArduPilot LOITER / BRAKE
     TAKEOFF = "takeoff"  # PX4 AUTO.TAKEOFF
@@ -24,52 +29,48 @@ class Mode(enum.Enum):
     READY = "ready"  # PX4 AUTO.READY
 
 
-# PX4 main modes (px4_custom_mode.h)
-PX4_MAIN_MANUAL, PX4_MAIN_ALTCTL, PX4_MAIN_POSCTL, PX4_MAIN_AUTO = 1, 2, 3, 4
-PX4_MAIN_ACRO, PX4_MAIN_OFFBOARD, PX4_MAIN_STABILIZED = 5, 6, 7
-# PX4 AUTO sub modes
-PX4_AUTO_READY, PX4_AUTO_TAKEOFF, PX4_AUTO_LOITER, PX4_AUTO_MISSION = 1, 2, 3, 4
-PX4_AUTO_RTL, PX4_AUTO_LAND = 5, 6
+# Mode -> the key of pymavlink's mavutil.px4_map
+_PX4_NAMES: dict[Mode, str] = {
+    Mode.HOLD: "LOITER", Mode.TAKEOFF: "TAKEOFF", Mode.LAND: "LAND", Mode.RTL: "RTL",
+    Mode.OFFBOARD: "OFFBOARD", Mode.POSCTL: "POSCTL", Mode.ALTCTL: "ALTCTL", Mode.STABILIZED: "STABILIZED",
+}
+# px4_map has no AUTO.READY (px4_custom_mode.h: main mode AUTO, sub mode READY)
+_PX4_READY = (mavutil.PX4_CUSTOM_MAIN_MODE_AUTO, mavutil.PX4_CUSTOM_SUB_MODE_AUTO_READY)
+PX4_MAIN_AUTO = mavutil.PX4_CUSTOM_MAIN_MODE_AUTO
 
-_PX4_MODES: dict[Mode, tuple[int, int]] = {
-    Mode.HOLD: (PX4_MAIN_AUTO, PX4_AUTO_LOITER),
-    Mode.TAKEOFF: (PX4_MAIN_AUTO, PX4_AUTO_TAKEOFF),
-    Mode.LAND: (PX4_MAIN_AUTO, PX4_AUTO_LAND),
-    Mode.RTL: (PX4_MAIN_AUTO, PX4_AUTO_RTL),
-    Mode.READY: (PX4_MAIN_AUTO, PX4_AUTO_READY),
-    Mode.OFFBOARD: (PX4_MAIN_OFFBOARD, 0),
-    Mode.POSCTL: (PX4_MAIN_POSCTL, 0),
-    Mode.ALTCTL: (PX4_MAIN_ALTCTL, 0),
-    Mode.STABILIZED: (PX4_MAIN_STABILIZED, 0),
-}
 
-# ArduPilot Copter mode numbers
-AP_STABILIZE, AP_ALT_HOLD, AP_AUTO, AP_GUIDED, AP_LOITER, AP_RTL, AP_LAND, AP_BRAKE = 0, 2, 3, 4, 5, 6, 9, 17
-ARDUPILOT_MODES: dict[int, Mode] = {
-    AP_STABILIZE: Mode.STABILIZED,
-    AP_ALT_HOLD: Mode.ALTCTL,
-    AP_GUIDED: Mode.OFFBOARD,
-    AP_LOITER: Mode.HOLD,
-    AP_RTL: Mode.RTL,
-    AP_LAND: Mode.LAND,
-    AP_BRAKE: Mode.HOLD,
-}
-_AP_NUMBERS: dict[Mode, int] = {
-    Mode.STABILIZED: AP_STABILIZE,
-    Mode.ALTCTL: AP_ALT_HOLD,
-    Mode.OFFBOARD: AP_GUIDED,
-    Mode.TAKEOFF: AP_GUIDED,  # ArduPilot takes off inside GUIDED
-    Mode.HOLD: AP_LOITER,
-    Mode.POSCTL: AP_LOITER,
-    Mode.READY: AP_STABILIZE,
-    Mode.RTL: AP_RTL,
-    Mode.LAND: AP_LAND,
-}
+def px4_main_sub(mode: Mode) -> tuple[int, int]:
+    """PX4's (main mode, sub mode) for ``mode``, from pymavlink's px4_map."""
+    if mode == Mode.READY:
+        return _PX4_READY
+    _base_mode, main, sub = mavutil.px4_map[_PX4_NAMES[mode]]
+    return int(main), int(sub)
 
 
 def px4_custom_mode(main: int, sub: int = 0) -> int:
-    """PX4's custom_mode word: main mode in byte 2, sub mode in byte 3."""
-    return (main << 16) | (sub << 24)
+    """PX4's custom_mode word: main mode in byte 2, sub mode in byte 3 (px4_custom_mode.h)."""
+    return ((main & 0xFF) << 16) | ((sub & 0xFF) << 24)
+
+
+def px4_split(custom_mode: int) -> tuple[int, int]:
+    """The (main mode, sub mode) packed in a PX4 custom_mode word."""
+    return (custom_mode >> 16) & 0xFF, (custom_mode >> 24) & 0xFF
+
+
+_PX4_BY_MAIN_SUB: dict[tuple[int, int], Mode] = {px4_main_sub(m): m for m in Mode}
+
+# Mode <-> ArduPilot Copter mode names of pymavlink's mavutil.mode_mapping_acm
+_AP_NUMBER_OF_NAME = {name: number for number, name in mavutil.mode_mapping_acm.items()}
+_AP_NAMES: dict[Mode, str] = {
+    Mode.STABILIZED: "STABILIZE", Mode.ALTCTL: "ALT_HOLD", Mode.OFFBOARD: "GUIDED",
+    Mode.TAKEOFF: "GUIDED",  # ArduPilot takes off inside GUIDED
+    Mode.HOLD: "LOITER", Mode.POSCTL: "LOITER", Mode.READY: "STABILIZE", Mode.RTL: "RTL", Mode.LAND: "LAND",
+}
+ARDUPILOT_MODES: dict[int, Mode] = {  # the Copter modes a client may ask for
+    _AP_NUMBER_OF_NAME[name]: mode for name, mode in (
+        ("STABILIZE", Mode.STABILIZED), ("ALT_HOLD", Mode.ALTCTL), ("GUIDED", Mode.OFFBOARD),
+        ("LOITER", Mode.HOLD), ("RTL", Mode.RTL), ("LAND", Mode.LAND), ("BRAKE", Mode.HOLD))
+}
 
 
 @dataclass(frozen=True)
@@ -88,8 +89,8 @@ class Dialect:
     def custom_mode(self, mode: Mode, ap_mode: int | None = None) -> int:
         """HEARTBEAT.custom_mode for ``mode`` (``ap_mode`` keeps ArduPilot's BRAKE vs LOITER apart)."""
         if self.is_px4:
-            return px4_custom_mode(*_PX4_MODES[mode])
-        return ap_mode if ap_mode is not None else _AP_NUMBERS[mode]
+            return px4_custom_mode(*px4_main_sub(mode))
+        return ap_mode if ap_mode is not None else _AP_NUMBER_OF_NAME[_AP_NAMES[mode]]
 
     def mode_from_request(self, custom_main: int, custom_sub: int) -> Mode | None:
         """The mode a DO_SET_MODE (param2 main, param3 sub) or SET_MODE asks for; None if unknown.
@@ -99,14 +100,10 @@ class Dialect:
         if not self.is_px4:
             return ARDUPILOT_MODES.get(custom_main)
         if custom_main == PX4_MAIN_AUTO:
-            for mode, (main, sub) in _PX4_MODES.items():
-                if main == PX4_MAIN_AUTO and sub == custom_sub:
-                    return mode
-            return Mode.HOLD if custom_sub == 0 else None  # PX4 treats AUTO without sub as loiter
-        for mode, (main, _sub) in _PX4_MODES.items():
-            if main == custom_main and main != PX4_MAIN_AUTO:
-                return mode
-        return None
+            if custom_sub == 0:
+                return Mode.HOLD  # PX4 treats AUTO without a sub mode as loiter
+            return _PX4_BY_MAIN_SUB.get((custom_main, custom_sub))
+        return _PX4_BY_MAIN_SUB.get((custom_main, 0))  # other main modes: the sub mode is not used
 
 
 PX4 = Dialect("px4", 12, frozenset({1, 8}), True)

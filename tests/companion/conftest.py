@@ -12,6 +12,7 @@ import pytest
 
 from companion.config import Config, parse_config
 from companion.demo import port_free
+from tests.helpers.sitl import private_gcs_port
 
 SMALL_ROOM = textwrap.dedent("""
     name: small
@@ -46,22 +47,23 @@ def with_(cfg: Config, section: str, **values: object) -> Config:
     return replace(cfg, **{section: replace(getattr(cfg, section), **values)})
 
 
-# SITL instances for these tests. Instance N uses UDP 14540+N and 14550+N (targets), 14580+N and 18570+N
-# (binds), so instance N's streams land on instance N+10's API port (14550+N), N-30's API bind (14550+N)
-# and N-40's API bind (14540+N). The SITL tests use instances 1..14 and the operator tests 72..79; 25..29
-# collide with neither (the operator tests once used 52..59: instance 56's ground-station stream went
+# SITL instances for these tests: 25..29. Instance N binds 14580+N and 18570+N, its companion listens on
+# 14540+N and the e2e watcher on 24550+N (start_sitl's --gcs-port; PX4 SITL itself sends every instance's
+# ground-station link to 14550). The arithmetic in tests/helpers/sitl.py: an API stream 14540+N lands on
+# instance N-40's API bind, so no two instances 40 apart may run at once; the SITL tests use 0..19 and
+# the operator tests 72..79 (once 52..59: instance 56's ground-station stream, then sent to 14550+N, went
 # into 14606, where the SITL of instance 26 listens for its companion). Each xdist worker runs its tests
 # serially and takes one of these.
 _INSTANCES = (25, 26, 27, 28, 29)
 
 
 def _ports_free(n: int) -> bool:
-    return all(port_free(port) for port in (14540 + n, 14550 + n, 14580 + n, 18570 + n))
+    return all(port_free(port) for port in (14540 + n, 14580 + n, 18570 + n, private_gcs_port(n)))
 
 
 @pytest.fixture
 def sitl_instance(worker_id: str):  # type: ignore[no-untyped-def]
-    """A SITL instance in 20..49 held for the test: a lock file per instance (several runs of this suite
+    """A SITL instance of ``_INSTANCES`` held for the test: a lock file per instance (several runs of this suite
     may share the machine) and its UDP ports checked free."""
     index = 0 if worker_id == "master" else int(worker_id.lstrip("gw") or 0)
     order = _INSTANCES[index % len(_INSTANCES):] + _INSTANCES[:index % len(_INSTANCES)]

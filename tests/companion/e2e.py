@@ -1,6 +1,7 @@
 """End-to-end harness: the SITL, the ``companion`` CLI as a subprocess, and an independent watcher.
 
-The watcher is a plain pymavlink client on the SITL's ground-station port (14550+N): it never talks to the
+The watcher is a plain pymavlink client on the SITL's ground-station link, on the test's own port
+(``--gcs-port 24550+N``, tests/helpers/sitl.py; PX4's shared 14550 would mix test runs): it never talks to the
 companion, records what the vehicle really did (LOCAL_POSITION_NED, which sitl_sim puts at the room
 origin with yaw 0), and can act as the pilot's ground station (mode changes). Every process is stopped in
 ``close()`` (fixtures call it even when a test fails).
@@ -28,9 +29,10 @@ from pymavlink import mavutil
 
 from mission.roommap import RoomMap, load_map
 from mission.safety import NORMAL
-from tests.helpers.sitl import REPO_ROOT, SitlHandle, start_sitl
+from tests.helpers.sitl import REPO_ROOT, SitlHandle, private_gcs_port, start_sitl
 
-PX4_MODES = {"POSCTL": (3, 0), "AUTO.LOITER": (4, 3), "AUTO.LAND": (4, 6), "OFFBOARD": (6, 0)}
+# QGroundControl's PX4 mode names -> pymavlink's px4_map keys ((base_mode, main mode, sub mode) there)
+PX4_MODES = {"POSCTL": "POSCTL", "AUTO.LOITER": "LOITER", "AUTO.LAND": "LAND", "OFFBOARD": "OFFBOARD"}
 
 
 @dataclass
@@ -43,7 +45,8 @@ class Sample:
 
 @dataclass
 class Watcher:
-    """Independent ground-station listener on 14550+N."""
+    """Independent ground-station listener on the SITL's --gcs-port; commands go to the system id of the
+    vehicle's HEARTBEAT (N+1 for instance N)."""
 
     port: int
     conn: Any = None
@@ -72,7 +75,7 @@ class Watcher:
                 self.conn.mav.heartbeat_send(6, 8, 0, 0, 0)  # MAV_TYPE_GCS, MAV_AUTOPILOT_INVALID
                 last_hb = now
                 if not asked:
-                    self.conn.mav.command_long_send(1, 1, 511, 0, 32, 40000, 0, 0, 0, 0, 0)
+                    self.conn.mav.command_long_send(self.conn.target_system, 1, 511, 0, 32, 40000, 0, 0, 0, 0, 0)
                     asked = True
             if msg is None:
                 continue
@@ -87,14 +90,14 @@ class Watcher:
                 self.texts.append(f"{now:.2f} {msg.text}")
 
     def set_px4_mode(self, name: str) -> None:
-        main, sub = PX4_MODES[name]
+        _base_mode, main, sub = mavutil.px4_map[PX4_MODES[name]]
         for _ in range(3):
-            self.conn.mav.command_long_send(1, 1, 176, 0, 1, main, sub, 0, 0, 0, 0)
+            self.conn.mav.command_long_send(self.conn.target_system, 1, 176, 0, 1, main, sub, 0, 0, 0, 0)
             time.sleep(0.1)
 
     def set_apm_mode(self, number: int) -> None:
         for _ in range(3):
-            self.conn.mav.command_long_send(1, 1, 176, 0, 1, number, 0, 0, 0, 0, 0)
+            self.conn.mav.command_long_send(self.conn.target_system, 1, 176, 0, 1, number, 0, 0, 0, 0, 0)
             time.sleep(0.1)
 
     def close(self) -> None:
@@ -159,7 +162,7 @@ class Flight:
         self.stdout_path = self.tmp / "companion.out"
 
     def start_sitl(self) -> Flight:
-        self.watcher = Watcher(14550 + self.instance).start()
+        self.watcher = Watcher(private_gcs_port(self.instance)).start()  # start_sitl's --gcs-port
         self.sitl = start_sitl(self.tmp, self.instance, *self.sitl_args, map_path=self.map_path)
         return self
 

@@ -23,6 +23,11 @@ class UdpClient:
         self._thread: threading.Thread | None = None
         self._lock = threading.Lock()
 
+    @property
+    def sysid(self) -> int:
+        """The vehicle's system id, learnt from its HEARTBEAT (pymavlink); 0 (broadcast) before that."""
+        return int(self.conn.target_system)
+
     def close(self) -> None:
         self.stop_stream()
         self.conn.close()
@@ -44,13 +49,13 @@ class UdpClient:
         return [m.text for m in self.seen]
 
     def command(self, cmd: int, *params: float, timeout_s: float = 10, retry_s: float = 1.0) -> int:
-        """COMMAND_LONG to 1/1 with retries until its COMMAND_ACK arrives; returns the result."""
+        """COMMAND_LONG to the vehicle (component 1) with retries until its COMMAND_ACK arrives; returns the result."""
         p = list(params) + [0.0] * (7 - len(params))
         deadline = time.monotonic() + timeout_s
         confirmation = 0
         while time.monotonic() < deadline:
             with self._lock:
-                self.conn.mav.command_long_send(1, 1, cmd, confirmation, *p)
+                self.conn.mav.command_long_send(self.sysid, 1, cmd, confirmation, *p)
             confirmation = min(confirmation + 1, 255)
             try:
                 ack = self.wait("COMMAND_ACK", lambda m: m.command == cmd, retry_s)
@@ -78,7 +83,7 @@ class UdpClient:
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
             with self._lock:
-                self.conn.mav.param_set_send(1, 1, name.encode(), wire, ptype)
+                self.conn.mav.param_set_send(self.sysid, 1, name.encode(), wire, ptype)
             try:
                 return self.wait("PARAM_VALUE", lambda m: m.param_id == name, 1.0)
             except AssertionError:
@@ -109,8 +114,8 @@ class UdpClient:
                 if self._target is None:
                     continue
                 n, e, d, vn, ve, vd, yaw = self._target
-                self.conn.mav.set_position_target_local_ned_send(0, 1, 1, 1, self._mask, n, e, d, vn, ve, vd,
-                                                                 0, 0, 0, yaw, 0)
+                self.conn.mav.set_position_target_local_ned_send(0, self.sysid, 1, 1, self._mask, n, e, d, vn, ve,
+                                                                 vd, 0, 0, 0, yaw, 0)
 
 
 def near(m: Any, n: float, e: float, d: float, tol_m: float) -> bool:

@@ -2,8 +2,25 @@
 
     from tests.helpers.sitl import start_sitl
     handle = start_sitl(tmp_path, 5, "--speedup", "4", "--fault", "loss:10")
-    ...  # connect to udpin:127.0.0.1:{handle.api_port} (14540+N) or the GCS port 14550+N
+    ...  # connect to udpin:127.0.0.1:{handle.api_port} (14540+N) or {handle.gcs_port} (24550+N here)
     handle.stop()                     # or: with start_sitl(...) as handle: ...
+
+Ports. sitl-sim instance N binds 14580+N (API) and 18570+N (ground station), sends its API link to
+14540+N and, as PX4 SITL, its ground-station link to 14550 for every instance, with system id N+1.
+Tests must not share 14550, so ``start_sitl`` gives each instance its own ground-station destination
+``--gcs-port 24550+N`` (:func:`private_gcs_port`) unless told ``gcs_port=PX4_GCS_PORT`` or another port.
+The arithmetic that keeps one test's streams out of another test's sockets (N, M in 0..999):
+
+- bound or listened to by tests: 14540+N (API clients), 14580+N and 18570+N (the SITL), 24550+N (ground
+  stations): the ranges 14540..15539, 14580..15579, 18570..19569 and 24550..25549.
+- the API stream 14540+N reaches another socket only at 14580+M with M = N-40 (another instance's API
+  bind, read as commands), never at 18570+M (N would be 4030+M) nor at 24550+M. So no two instances 40
+  apart may run at once: the SITL suite uses 0..19, the companion suite 25..29, the operator suite 72..79.
+- the ground-station stream 24550+N is inside no other range (24550 > 19569) and below Linux's ephemeral
+  ports (32768..60999), so only instance N's own ground station receives it.
+- 14550, PX4's shared ground-station port, is instance 10's API port: no test uses instance 10, and a test
+  listening on 14550 (``gcs_port=PX4_GCS_PORT``) sorts what arrives there by system id, because processes
+  that keep PX4's default (the operator demo's SITL) send there too.
 
 The process runs in its own process group; :meth:`SitlHandle.stop` kills the whole group (SIGTERM, then
 SIGKILL after a deadline). Use the ``sitl`` fixture of tests/sitl/conftest.py (or your own try/finally)
@@ -23,6 +40,13 @@ from pathlib import Path
 REPO_ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_MAP = REPO_ROOT / "config" / "rooms" / "apartment.yaml"
 READY_MARK = "sitl-sim: ready"
+PX4_GCS_PORT = 14550  # where PX4 SITL (and sitl-sim without --gcs-port) sends every instance's GCS link
+PRIVATE_GCS_BASE = 24550
+
+
+def private_gcs_port(instance: int) -> int:
+    """The ground-station port ``start_sitl`` gives instance N by default: 24550+N (arithmetic above)."""
+    return PRIVATE_GCS_BASE + instance
 
 
 class SitlStartError(RuntimeError):
@@ -35,16 +59,13 @@ class SitlHandle:
     instance: int
     log_path: Path
     args: tuple[str, ...] = field(default=())
+    gcs_port: int = PX4_GCS_PORT  # where the SITL sends its ground-station link (listen here)
+    system_id: int = 0  # its MAVLink system id (N+1 unless --sysid)
 
     @property
     def api_port(self) -> int:
         """Where API clients listen (MAVSDK ``udpin://0.0.0.0:PORT``, pymavlink ``udpin:127.0.0.1:PORT``)."""
         return 14540 + self.instance
-
-    @property
-    def gcs_port(self) -> int:
-        """Where a ground station listens (14550+N)."""
-        return 14550 + self.instance
 
     @property
     def api_bind_port(self) -> int:
@@ -92,12 +113,21 @@ class SitlHandle:
 
 
 def start_sitl(tmp_path: Path, instance: int, *args: str, map_path: Path | str | None = None,
-               ready_timeout_s: float = 30.0) -> SitlHandle:
+               ready_timeout_s: float = 30.0, gcs_port: int | None = None) -> SitlHandle:
     """Start the SITL on instance ``instance`` and wait (with a deadline) for its readiness line.
 
-    ``args`` are extra ``sitl-sim`` arguments (``--speedup``, ``--fault``, ``--dialect`` ...). Raises
-    :class:`SitlStartError` (with the SITL's stderr) if it exits or is not ready in time.
+    ``args`` are extra ``sitl-sim`` arguments (``--speedup``, ``--fault``, ``--dialect``, ``--sysid`` ...).
+    The ground-station link goes to ``gcs_port`` (default :func:`private_gcs_port`; ``PX4_GCS_PORT`` for
+    PX4's shared 14550). Raises :class:`SitlStartError` (with the SITL's stderr) if it exits or is not
+    ready in time.
     """
+    if gcs_port is None:
+        gcs_port = private_gcs_port(instance)
+    if "--gcs-port" in args:
+        gcs_port = int(args[args.index("--gcs-port") + 1])
+    elif gcs_port != PX4_GCS_PORT:
+        args = (*args, "--gcs-port", str(gcs_port))
+    system_id = int(args[args.index("--sysid") + 1]) if "--sysid" in args else instance + 1
     tmp_path = Path(tmp_path)
     tmp_path.mkdir(parents=True, exist_ok=True)
     log_path = tmp_path / f"sitl-{instance}.log"
@@ -111,7 +141,7 @@ def start_sitl(tmp_path: Path, instance: int, *args: str, map_path: Path | str |
                                 env=env, start_new_session=True)
     finally:
         log.close()
-    handle = SitlHandle(proc, instance, log_path, tuple(args))
+    handle = SitlHandle(proc, instance, log_path, tuple(args), gcs_port, system_id)
     deadline = time.monotonic() + ready_timeout_s
     while time.monotonic() < deadline:
         if READY_MARK in handle.log_text():

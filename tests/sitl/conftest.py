@@ -1,9 +1,10 @@
 """Fixtures of the SITL tests: ``sitl`` starts SITL subprocesses and always stops them.
 
-Instances used here (each test its own, so ``pytest -n 2`` never shares one): 1, 2, 6 pymavlink
-flights, 3 MAVSDK, 4 MAVProxy (listens on 14554), 5 faults, 7, 8, 11 CLI, 9 signing. Instance N sends to
-14540+N and 14550+N, so N and N+10 must not both have a listener on the shared port; all stay in 1..14
-(the companion suite uses 25..29, the operator suite 72..79: see tests/companion/conftest.py).
+Instances used here (each test its own, so ``pytest -n 2`` never shares one), all in 0..19 and never 10
+(14550, PX4's shared ground-station port, is instance 10's API port): 0..3 four side by side, 4 MAVProxy,
+5 faults, 6, 12, 13 pymavlink flights, 7, 8, 11, 14 CLI, 9 signing, 15, 16 MAVSDK. Each sends its
+ground-station link to its own 24550+N (``start_sitl``'s --gcs-port); the port arithmetic that keeps the
+suites apart (the companion suite uses 25..29, the operator suite 72..79) is in tests/helpers/sitl.py.
 """
 
 from __future__ import annotations

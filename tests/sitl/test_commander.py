@@ -10,6 +10,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from sitl_sim import telemetry as tm
 from sitl_sim.commander import Commander, CommanderConfig, LinkSession
+from sitl_sim.handlers import handle_message
 from sitl_sim.modes import ARDUPILOT, PX4, Mode, px4_custom_mode
 from sitl_sim.params import int_to_bytewise_float
 from sitl_sim.telemetry import StreamScheduler
@@ -35,7 +36,7 @@ class Harness:
     def send(self, msg: mavlink.MAVLink_message) -> list[mavlink.MAVLink_message]:
         decoded = self.parser.parse_buffer(msg.pack(self.client))
         assert decoded and len(decoded) == 1
-        out = self.c.handle(decoded[0], self.now, self.link)
+        out = handle_message(self.c, decoded[0], self.now, self.link)
         self.replies.extend(out)
         return out
 
@@ -83,7 +84,7 @@ class Harness:
 
     def enter_offboard(self) -> None:
         here = tuple(self.ned())
-        self.run(1.2, stream=here)
+        self.run(0.2, stream=here)
         assert self.command(176, 1, 6, 0) == ACCEPTED
 
 
@@ -161,27 +162,52 @@ def test_takeoff_to_param7_then_loiter_and_to_mis_takeoff_alt() -> None:
     assert tm.extended_sys_state(h2.c.status(h2.now)).landed_state == tm.LANDED_IN_AIR
 
 
-def test_offboard_needs_proof_of_life() -> None:
+def test_offboard_accepted_once_a_setpoint_is_fresh_as_px4() -> None:
+    """PX4's offboard check: the latest setpoint younger than COM_OF_LOSS_T, nothing about the stream's
+    history, so MAVSDK's set_position_ned() + offboard.start() at once is accepted."""
     h = Harness()
     h.take_off()
-    assert h.command(176, 1, 6, 0) == TEMPORARILY_REJECTED  # no stream
-    here = tuple(h.ned())
-    h.run(0.4, stream=here)
-    assert h.command(176, 1, 6, 0) == TEMPORARILY_REJECTED  # too short
-    h.run(0.8, stream=here)
+    assert h.command(176, 1, 6, 0) == TEMPORARILY_REJECTED  # no setpoint yet
+    assert h.heartbeat().custom_mode == LOITER
+    h.setpoint(*h.ned())  # one setpoint, no time in between
     assert h.command(176, 1, 6, 0) == ACCEPTED
     assert h.heartbeat().custom_mode == OFFBOARD
     h.run(3.0, stream=(3.0, 2.5, -1.2))
     assert h.ned() == pytest.approx([3.0, 2.5, -1.2], abs=0.05)
 
 
-def test_offboard_stream_at_one_hz_is_not_proof_of_life() -> None:
+def test_offboard_rejected_once_the_latest_setpoint_is_com_of_loss_t_old() -> None:
     h = Harness()
     h.take_off()
-    for _ in range(3):
-        h.setpoint(*h.ned())
-        h.run(1.0)
+    h.setpoint(*h.ned())
+    h.run(1.04)  # COM_OF_LOSS_T = 1 s: the setpoint is stale now
     assert h.command(176, 1, 6, 0) == TEMPORARILY_REJECTED
+    assert h.heartbeat().custom_mode == LOITER
+    h.send(mavlink.MAVLink_param_set_message(1, 1, b"COM_OF_LOSS_T", 3.0, 9))
+    assert h.command(176, 1, 6, 0) == ACCEPTED  # the same setpoint, 1 s old, is fresh for 3 s
+    assert h.heartbeat().custom_mode == OFFBOARD
+
+
+def test_offboard_on_the_ground_then_arm_needs_a_fresh_setpoint() -> None:
+    h = Harness()
+    h.run(1.2)
+    h.setpoint(*h.ned())
+    assert h.command(176, 1, 6, 0) == ACCEPTED  # OFFBOARD while disarmed, as PX4
+    h.run(1.04)
+    assert h.command(400, 1) == TEMPORARILY_REJECTED  # armed in OFFBOARD needs the signal
+    assert any("no offboard signal" in t for t in h.texts())
+    h.setpoint(*h.ned())
+    assert h.command(400, 1) == ACCEPTED
+
+
+def test_offboard_setpoint_before_the_position_estimate_is_refused() -> None:
+    h = Harness(estimator_init_s=1.0)
+    h.setpoint(2.0, 2.0, -1.0)
+    assert not h.c.offboard_signal_ok(h.now)  # a position setpoint needs the local position estimate
+    assert h.command(176, 1, 6, 0) == DENIED
+    h.run(1.04)
+    h.setpoint(2.0, 2.0, -1.0)
+    assert h.c.offboard_signal_ok(h.now)
 
 
 @pytest.mark.parametrize(("action", "mode", "armed"), [

@@ -1,4 +1,4 @@
-"""MAVProxy as a ground station on the GCS link (14550+N) sees mode, armed state and position."""
+"""MAVProxy as a ground station on the GCS link (its own --gcs-port) sees mode, armed state and position."""
 
 from __future__ import annotations
 
@@ -57,7 +57,7 @@ def test_mavproxy_ground_station_sees_mode_armed_and_position(sitl: Callable[...
             start_new_session=True)
     api = UdpClient(h.api_port)
     try:
-        wait_text(out_path, "Detected vehicle 1:1", 30)
+        wait_text(out_path, f"Detected vehicle {h.system_id}:1", 30)  # system id N+1
         wait_text(out_path, "Mode LOITER", 20)  # PX4 AUTO.LOITER as MAVProxy names it
         api.wait("SYS_STATUS", lambda m: m.onboard_control_sensors_health & 0x10000000, 30, "armable")
         assert api.command(400, 1) == 0
@@ -71,7 +71,7 @@ def test_mavproxy_ground_station_sees_mode_armed_and_position(sitl: Callable[...
             m = forward.recv_match(type=["HEARTBEAT", "LOCAL_POSITION_NED"], blocking=True, timeout=0.5)
             if m is None:
                 continue
-            if m.get_type() == "HEARTBEAT" and m.get_srcSystem() == 1 and m.base_mode & 128:
+            if m.get_type() == "HEARTBEAT" and m.get_srcSystem() == h.system_id and m.base_mode & 128:
                 hb = m
             if m.get_type() == "LOCAL_POSITION_NED" and m.z < -0.8:
                 lp = m

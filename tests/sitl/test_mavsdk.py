@@ -1,9 +1,12 @@
-"""MAVSDK 4.x (asyncio API) conformance flight against sitl_sim, after PX4's test/mavsdk_tests checklist.
+"""MAVSDK 4.x (asyncio API) flights against sitl_sim.
 
-connect -> local position ok and armable -> arm -> take off -> offboard position and velocity setpoints ->
-goto within 0.3 m before a deadline -> hold -> land -> disarmed -> home within 2 m; then a second flight
-ended by failure injection (position loss -> landed and disarmed).
-MAVSDK's command timeouts are wall-clock, so this runs at speedup 2.
+1. Conformance, after PX4's test/mavsdk_tests checklist: connect -> local position ok and armable -> arm ->
+   take off -> offboard position and velocity setpoints -> goto within 0.3 m before a deadline -> hold ->
+   land -> disarmed -> home within 2 m; then a second flight ended by failure injection (position loss ->
+   landed and disarmed).
+2. MAVSDK's canonical offboard example (examples/offboard_position_ned.py): arm on the ground,
+   set_position_ned(0, 0, 0, 0) and offboard.start() at once, a few setpoints, offboard.stop(), land.
+MAVSDK's command timeouts are wall-clock, so these run at speedup 2.
 """
 
 from __future__ import annotations
@@ -26,7 +29,8 @@ from mavsdk.component_type import ComponentType
 
 pytestmark = pytest.mark.sitl
 ROOM = Path(__file__).parent / "rooms" / "open.yaml"
-INSTANCE = 3
+INSTANCE = 15
+EXAMPLE_INSTANCE = 16
 T = TypeVar("T")
 
 
@@ -89,7 +93,7 @@ async def fly(port: int) -> None:
         here = await first_match(tel.subscribe_position_velocity_ned(), lambda pv: True, 5, "position")
         await offboard.set_position_ned(PositionNedYaw(here.position.north_m, here.position.east_m,
                                                        here.position.down_m, 0.0))
-        await asyncio.sleep(1.5)  # proof of life: MAVSDK resends the setpoint at 20 Hz
+        await asyncio.sleep(1.5)  # a stream already running before the switch: MAVSDK resends at 20 Hz
         await offboard.start()
         await first_match(tel.subscribe_flight_mode(), lambda m: m == FlightMode.OFFBOARD, 5, "offboard")
 
@@ -139,4 +143,40 @@ async def fly(port: int) -> None:
 def test_mavsdk_conformance_flight(sitl: Callable[..., Any]) -> None:
     handle = sitl(INSTANCE, "--speedup", "2", map_path=ROOM)
     asyncio.run(asyncio.wait_for(fly(handle.api_port), 200))
+    assert handle.alive(), handle.log_text()
+
+
+async def offboard_example(port: int) -> None:
+    """MAVSDK's offboard_position_ned example, in our room (local NED = room frame, the dock at 2, 2)."""
+    config = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
+    async with Mavsdk(config) as sdk:
+        await sdk.add_any_connection(f"udpin://127.0.0.1:{port}")
+        system = await sdk.first_autopilot(25.0)
+        assert system is not None, "no autopilot within 25 s"
+        tel, action, offboard = TelemetryAsync(system), ActionAsync(system), OffboardAsync(system)
+        await first_match(tel.subscribe_health(), lambda h: h.is_local_position_ok and h.is_armable, 30,
+                          "local position ok and armable")
+
+        await action.arm()
+        await offboard.set_position_ned(PositionNedYaw(0.0, 0.0, 0.0, 0.0))  # the example's first setpoint
+        await offboard.start()  # at once: PX4 accepts a setpoint younger than COM_OF_LOSS_T
+        await offboard.set_position_ned(PositionNedYaw(2.0, 2.0, -1.0, 0.0))  # up over the dock
+        await first_match(tel.subscribe_flight_mode(), lambda m: m == FlightMode.OFFBOARD, 5, "offboard")
+        for n, e, d in ((2.0, 2.0, -1.0), (3.0, 2.0, -1.2), (3.0, 3.0, -1.2), (2.0, 2.0, -1.0)):
+            await offboard.set_position_ned(PositionNedYaw(n, e, d, 0.0))
+            await first_match(tel.subscribe_position_velocity_ned(), lambda pv, n=n, e=e, d=d: dist(pv, n, e, d)
+                              < 0.3, 15, f"goto ({n}, {e}, {d}) within 0.3 m")
+        assert await first_match(tel.subscribe_in_air(), lambda a: True, 5, "in air state")
+
+        await offboard.stop()
+        await first_match(tel.subscribe_flight_mode(), lambda m: m == FlightMode.HOLD, 5, "hold after stop")
+        await action.land()
+        await first_match(tel.subscribe_armed(), lambda a: not a, 60, "disarmed after landing")
+        final = await first_match(tel.subscribe_position_velocity_ned(), lambda pv: True, 5, "position")
+        assert dist(final, 2.0, 2.0, 0.0) < 0.3  # landed under the last setpoint
+
+
+def test_mavsdk_offboard_example_sequence(sitl: Callable[..., Any]) -> None:
+    handle = sitl(EXAMPLE_INSTANCE, "--speedup", "2", map_path=ROOM)
+    asyncio.run(asyncio.wait_for(offboard_example(handle.api_port), 150))
     assert handle.alive(), handle.log_text()

@@ -35,13 +35,13 @@ def start_offboard(c: UdpClient) -> Any:
     here = c.wait("LOCAL_POSITION_NED")
     c.set_target(here.x, here.y, here.z)  # the first setpoint is the current position
     c.start_stream()
-    c.until_accepted(176, 1, 6, 0)  # TEMPORARILY_REJECTED until about 1 s of setpoints
+    c.until_accepted(176, 1, 6, 0)  # accepted once a setpoint younger than COM_OF_LOSS_T arrived
     c.wait("HEARTBEAT", lambda m: m.custom_mode == OFFBOARD, 10, "OFFBOARD")
     return here
 
 
 def test_px4_scripted_flight(sitl: Callable[..., Any]) -> None:
-    h = sitl(1, "--speedup", "4", map_path=ROOM)
+    h = sitl(12, "--speedup", "4", map_path=ROOM)
     c = UdpClient(h.api_port)
     try:
         assert c.param_set("COM_OF_LOSS_T", 3.0).param_value == 3.0  # margin for a loaded test machine
@@ -65,7 +65,7 @@ def test_px4_scripted_flight(sitl: Callable[..., Any]) -> None:
 
 
 def test_px4_offboard_loss_triggers_com_obl_rc_act_land(sitl: Callable[..., Any]) -> None:
-    h = sitl(2, "--speedup", "4", map_path=ROOM)
+    h = sitl(13, "--speedup", "4", map_path=ROOM)
     c = UdpClient(h.api_port)
     try:
         assert c.param_set("COM_OBL_RC_ACT", 4, int32=True).param_type == 6  # Land
@@ -90,7 +90,7 @@ def test_ardupilot_guided_takeoff_and_guid_timeout(sitl: Callable[..., Any]) -> 
     try:
         c.wait("HEARTBEAT", lambda m: m.autopilot == 3 and m.custom_mode == 0, 20, "ArduPilot STABILIZE")
         with c._lock:
-            c.conn.mav.request_data_stream_send(1, 1, 0, 10, 1)  # all streams at 10 Hz
+            c.conn.mav.request_data_stream_send(c.sysid, 1, 0, 10, 1)  # all streams at 10 Hz
         c.wait("LOCAL_POSITION_NED", timeout_s=20, what="streams after REQUEST_DATA_STREAM")
         assert c.command(176, 1, 4, 0) == 0  # GUIDED
         c.wait("HEARTBEAT", lambda m: m.custom_mode == 4, 10, "GUIDED")
@@ -99,7 +99,7 @@ def test_ardupilot_guided_takeoff_and_guid_timeout(sitl: Callable[..., Any]) -> 
         c.wait("LOCAL_POSITION_NED", lambda m: m.z < -0.9, 30, "GUIDED takeoff to 1 m")
         # velocity-only target (3527), sent once: followed, then stopped after GUID_TIMEOUT (3 s)
         with c._lock:
-            c.conn.mav.set_position_target_local_ned_send(0, 1, 1, 1, 3527, 0, 0, 0, 0.4, 0, 0, 0, 0, 0, 0, 0)
+            c.conn.mav.set_position_target_local_ned_send(0, c.sysid, 1, 1, 3527, 0, 0, 0, 0.4, 0, 0, 0, 0, 0, 0, 0)
         moving = c.wait("LOCAL_POSITION_NED", lambda m: m.vx > 0.3, 10, "moving north")
         c.wait("STATUSTEXT", lambda m: "timed out" in m.text, 15, "GUID_TIMEOUT")
         c.wait("LOCAL_POSITION_NED", lambda m: math.hypot(m.vx, m.vy) < 0.05, 15, "stopped")

@@ -96,9 +96,9 @@ def test_signing_over_udp(sitl: Callable[..., Any], tmp_path: Path) -> None:
         hb = conn.wait_heartbeat(timeout=10)
         assert hb is not None and conn.mav.signing.goodsig_count > 0
         # unsigned COMMAND_LONG (REQUEST_MESSAGE 148), then a signed one with another command
-        conn.mav.command_long_send(1, 1, 512, 0, 148, 0, 0, 0, 0, 0, 0)
+        conn.mav.command_long_send(h.system_id, 1, 512, 0, 148, 0, 0, 0, 0, 0, 0)
         conn.mav.signing.sign_outgoing = True
-        conn.mav.command_long_send(1, 1, 512, 0, 242, 0, 0, 0, 0, 0, 0)  # HOME_POSITION
+        conn.mav.command_long_send(h.system_id, 1, 512, 0, 242, 0, 0, 0, 0, 0, 0)  # HOME_POSITION
         acks = []
         deadline = time.monotonic() + 10
         while time.monotonic() < deadline:

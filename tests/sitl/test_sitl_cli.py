@@ -15,7 +15,7 @@ from typing import Any
 import pytest
 from pymavlink import mavutil
 
-from tests.helpers.sitl import REPO_ROOT, SitlStartError, start_sitl
+from tests.helpers.sitl import PX4_GCS_PORT, REPO_ROOT, SitlStartError, start_sitl
 
 pytestmark = pytest.mark.sitl
 MAP = str(REPO_ROOT / "config" / "rooms" / "apartment.yaml")
@@ -45,6 +45,10 @@ def _open_key(tmp_path: Path) -> str:
     (lambda t: ["--map", MAP, "--speedup", "fast"], "--speedup"),
     (lambda t: ["--map", MAP, "--instance", "-1"], "--instance"),
     (lambda t: ["--map", MAP, "--dialect", "inav"], "--dialect"),
+    (lambda t: ["--map", MAP, "--sysid", "0"], "--sysid"),
+    (lambda t: ["--map", MAP, "--sysid", "256"], "--sysid"),
+    (lambda t: ["--map", MAP, "--gcs-port", "70000"], "--gcs-port"),
+    (lambda t: ["--map", MAP, "--instance", "300"], "give --sysid"),
     (lambda t: ["--map", MAP, "--bogus"], "--bogus"),
     (lambda t: ["--map", str(t / "missing.yaml")], "no such file"),
     (lambda t: ["--map", _bad_map(t)], "room.size[2]"),
@@ -73,21 +77,21 @@ def test_help_documents_the_fault_grammar() -> None:
 
 def test_ready_line_ports_replies_to_the_writer_and_clean_sigterm(tmp_path: Path,
                                                                    sitl: Callable[..., Any]) -> None:
-    h = sitl(7, "--speedup", "2")
+    h = sitl(7, "--speedup", "2")  # the helper adds --gcs-port 24557
     assert "API udp 127.0.0.1:14587 -> 14547" in h.log_text()
-    assert "GCS udp 127.0.0.1:18577 -> 14557" in h.log_text()
+    assert "GCS udp 127.0.0.1:18577 -> 24557, system 8 " in h.log_text()
     # A client on an arbitrary port writes to the API link; the SITL answers there.
     client = mavutil.mavlink_connection("udpout:127.0.0.1:14587", source_system=255, source_component=190)
     try:
         client.mav.heartbeat_send(6, 8, 0, 0, 0)
-        client.mav.command_long_send(1, 1, 512, 0, 148, 0, 0, 0, 0, 0, 0)
+        client.mav.command_long_send(8, 1, 512, 0, 148, 0, 0, 0, 0, 0, 0)
         got = None
         deadline = time.monotonic() + 10
         while got is None and time.monotonic() < deadline:
             got = client.recv_match(type="AUTOPILOT_VERSION", blocking=True, timeout=0.5)
             if got is None:
-                client.mav.command_long_send(1, 1, 512, 0, 148, 0, 0, 0, 0, 0, 0)
-        assert got is not None and got.get_srcSystem() == 1 and got.get_srcComponent() == 1
+                client.mav.command_long_send(8, 1, 512, 0, 148, 0, 0, 0, 0, 0, 0)
+        assert got is not None and got.get_srcSystem() == 8 and got.get_srcComponent() == 1  # N+1
         # garbage from another socket: dropped, counted (NAMED_VALUE_INT RX_DROP), and the link still works
         junk = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
@@ -98,7 +102,7 @@ def test_ready_line_ports_replies_to_the_writer_and_clean_sigterm(tmp_path: Path
         counter = client.recv_match(type="NAMED_VALUE_INT", blocking=True, timeout=10,
                                     condition="NAMED_VALUE_INT.value >= 3")
         assert counter is not None and counter.name == "RX_DROP"
-        client.mav.command_long_send(1, 1, 512, 0, 148, 0, 0, 0, 0, 0, 0)
+        client.mav.command_long_send(8, 1, 512, 0, 148, 0, 0, 0, 0, 0, 0)
         assert client.recv_match(type="AUTOPILOT_VERSION", blocking=True, timeout=10) is not None
     finally:
         client.close()
@@ -119,3 +123,22 @@ def test_busy_port_is_one_line_and_two_instances_run_side_by_side(tmp_path: Path
     a = sitl(8)
     b = sitl(11)
     assert a.alive() and b.alive()
+
+
+def test_px4_default_ground_station_port_14550_and_sysid_option(tmp_path: Path, sitl: Callable[..., Any]) -> None:
+    """Without --gcs-port the GCS link goes to 14550 as PX4's; --sysid replaces N+1. Other SITLs may send
+    to 14550 too (the operator demo keeps PX4's default), so the listener picks ours by system id."""
+    listener = mavutil.mavlink_connection(f"udpin:127.0.0.1:{PX4_GCS_PORT}", source_system=254,
+                                          source_component=190)
+    try:
+        h = sitl(14, "--sysid", "42", gcs_port=PX4_GCS_PORT)
+        assert "GCS udp 127.0.0.1:18584 -> 14550, system 42 " in h.log_text()
+        deadline = time.monotonic() + 15
+        seen = None
+        while seen is None and time.monotonic() < deadline:
+            m = listener.recv_match(type="HEARTBEAT", blocking=True, timeout=0.5)
+            if m is not None and m.get_srcSystem() == 42:
+                seen = m
+        assert seen is not None and seen.get_srcComponent() == 1 and seen.autopilot == 12
+    finally:
+        listener.close()
