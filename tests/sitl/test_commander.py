@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from pymavlink import mavutil
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from sitl_sim import telemetry as tm
@@ -96,6 +97,27 @@ def test_custom_mode_numbers_match_px4() -> None:
     assert PX4.mode_from_request(4, 3) == Mode.HOLD
     assert PX4.mode_from_request(6, 0) == Mode.OFFBOARD
     assert PX4.mode_from_request(9, 0) is None
+
+
+def test_modes_decode_as_pymavlink_names_them_and_round_trip() -> None:
+    """What MAVProxy / pymavlink clients print for our HEARTBEAT.custom_mode, and requests parsed back."""
+    px4_names = {Mode.HOLD: "LOITER", Mode.TAKEOFF: "TAKEOFF", Mode.LAND: "LAND", Mode.RTL: "RTL",
+                 Mode.OFFBOARD: "OFFBOARD", Mode.POSCTL: "POSCTL", Mode.ALTCTL: "ALTCTL",
+                 Mode.STABILIZED: "STABILIZED"}
+    for mode, name in px4_names.items():
+        word = PX4.custom_mode(mode)
+        assert mavutil.interpret_px4_mode(0, word) == name
+        assert PX4.mode_from_request((word >> 16) & 0xFF, word >> 24) == mode
+    assert PX4.custom_mode(Mode.READY) == (4 << 16) | (1 << 24)  # AUTO.READY, not in pymavlink's table
+    ap_names = {Mode.STABILIZED: "STABILIZE", Mode.ALTCTL: "ALT_HOLD", Mode.OFFBOARD: "GUIDED",
+                Mode.HOLD: "LOITER", Mode.RTL: "RTL", Mode.LAND: "LAND"}
+    for mode, name in ap_names.items():
+        number = ARDUPILOT.custom_mode(mode)
+        assert mavutil.mode_mapping_acm[number] == name
+        assert ARDUPILOT.mode_from_request(number, 0) == mode
+    assert ARDUPILOT.mode_from_request(17, 0) == Mode.HOLD  # BRAKE
+    assert ARDUPILOT.custom_mode(Mode.HOLD, 17) == 17
+    assert ARDUPILOT.mode_from_request(1, 0) is None  # ACRO is not emulated
 
 
 def test_heartbeat_and_sys_status_as_px4_indoors() -> None:
