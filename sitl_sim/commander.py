@@ -16,7 +16,8 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 from mission.frames import FrameAlignment
 
 from . import telemetry as tm
-from .failsafe import FailsafeAction, ap_gcs_action, battery_level, dll_action, obl_action
+from .failsafe import FailsafeAction, battery_level, datalink_failsafe, obl_action
+from .limits import climb_speed_m_s, cruise_speed_m_s, disarm_delays, land_speed_m_s, limit_velocity
 from .modes import Mode
 from .offboard import LocalNedTarget, TargetRejected, decode_target
 from .params import ARDUPILOT_PARAMS, PX4_PARAMS, ParamStore
@@ -203,43 +204,15 @@ class Commander:
             self.task = HoldTask(state.position_m, yaw)
         return ACCEPTED
 
-    def inject_failure(self, unit: int, failure_type: int, instance: int) -> bool:
-        """MAV_CMD_INJECT_FAILURE: motors (unit 101) and the position estimate (GPS 4 / VIO 6); type 0
-        restores, type 1 (OFF) fails. Returns False for what is not emulated."""
-        if failure_type not in (0, 1):
-            return False
-        off = failure_type == 1
-        if unit == 101:
-            motors = set(range(4)) if instance == 0 else {instance - 1} if 1 <= instance <= 4 else None
-            if motors is None:
-                return False
-            self.motors_off = self.motors_off | motors if off else self.motors_off - motors
-        elif unit in (4, 6):
-            self.position_lost = off
-            if not off and self.failsafe == "position lost":
-                self.failsafe = None
-        else:
-            return False
-        what = {101: f"motor {instance or 'all'}", 4: "position (GPS)", 6: "position (VIO)"}[unit]
-        self.announce(SEV_WARNING, f"fault: {what} {'off' if off else 'restored'} (injected)")
-        return True
-
     def _land_speed(self) -> float:
-        if self.dialect.is_px4:
-            return self._p("MPC_LAND_SPEED")
-        return self._p("LAND_SPEED") / 100.0
-
-    def _climb_speed(self) -> float:
-        return self._p("MPC_TKO_SPEED") if self.dialect.is_px4 else self._p("WPNAV_SPEED_UP") / 100.0
-
-    def _cruise_speed(self) -> float:
-        return self._p("MPC_XY_CRUISE") if self.dialect.is_px4 else self._p("WPNAV_SPEED") / 100.0
+        return land_speed_m_s(self.params, self.dialect)
 
     def _start_takeoff(self, now_s: float, altitude_m: float | None) -> None:
         state = self.vehicle.state
         if altitude_m is None or not math.isfinite(altitude_m):
             altitude_m = float(self.home_m[2]) + self._p("MIS_TAKEOFF_ALT")
-        self.task = TakeoffTask(state.position_m, altitude_m, self._climb_speed(), float(state.euler_rad[2]))
+        climb = climb_speed_m_s(self.params, self.dialect)
+        self.task = TakeoffTask(state.position_m, altitude_m, climb, float(state.euler_rad[2]))
 
     def _start_rtl(self) -> None:
         state = self.vehicle.state
@@ -247,7 +220,7 @@ class Commander:
         if self.on_ground():
             self.task = HoldTask(state.position_m, float(state.euler_rad[2]))
             return
-        self.task = GotoTask(state.position_m, target, min(self._cruise_speed(), 1.0), 0.5,
+        self.task = GotoTask(state.position_m, target, min(cruise_speed_m_s(self.params, self.dialect), 1.0), 0.5,
                              float(state.euler_rad[2]))
 
     # ------------------------------------------------------------------------------------------------
@@ -267,7 +240,7 @@ class Commander:
             self._took_off = True
         if self.mode == Mode.OFFBOARD and self._offboard_sp is not None and not isinstance(
                 self.task, TakeoffTask):
-            self.vehicle.set_setpoint(self._limit(self._offboard_sp))
+            self.vehicle.set_setpoint(limit_velocity(self._offboard_sp, self.params, self.dialect))
             return
         sp = self.task.update(dt, state.position_m)
         self.vehicle.set_setpoint(sp)
@@ -288,17 +261,6 @@ class Commander:
                    and task.ramp.position_m[2] < float(state.position_m[2]) - 0.3)
         self._land_detected_s = self._land_detected_s + dt if stalled else 0.0
 
-    def _limit(self, sp: Setpoint) -> Setpoint:
-        if sp.velocity_m_s is None or not self.dialect.is_px4:
-            return sp
-        v = np.array(sp.velocity_m_s, dtype=float)
-        vxy_max = self._p("MPC_XY_VEL_MAX")
-        n = float(np.hypot(v[0], v[1]))
-        if n > vxy_max:
-            v[:2] *= vxy_max / n
-        v[2] = min(max(v[2], -self._p("MPC_Z_VEL_MAX_DN")), self._p("MPC_Z_VEL_MAX_UP"))
-        return Setpoint(sp.position_m, v, sp.acceleration_m_s2, sp.yaw_rad, sp.yaw_rate_rad_s)
-
     def _check_landing(self, now_s: float, state: VehicleState) -> None:
         if not self.armed:
             self._landed_since_s = None
@@ -309,22 +271,13 @@ class Commander:
         if self._landed_since_s is None:
             self._landed_since_s = now_s
         landed_for = now_s - self._landed_since_s
-        # PX4: COM_DISARM_LAND > 0 disarms that long after any landing (any mode); ArduPilot: at once in
-        # LAND, after DISARM_DELAY otherwise. Before a takeoff: COM_DISARM_PRFLT / DISARM_DELAY.
-        if self.dialect.is_px4:
-            after_land = self._p("COM_DISARM_LAND")
-            preflight = self._p("COM_DISARM_PRFLT")
-            enabled = after_land > 0
-        else:
-            after_land = 0.0 if self.mode == Mode.LAND else self._p("DISARM_DELAY")
-            preflight = self._p("DISARM_DELAY")
-            enabled = self.mode == Mode.LAND or after_land > 0
-        if (self._took_off and enabled and landed_for >= after_land
+        delays = disarm_delays(self.params, self.dialect, self.mode == Mode.LAND)
+        if (self._took_off and delays.enabled and landed_for >= delays.after_land_s
                 and not isinstance(self.task, TakeoffTask)):
             self.disarm("landed")
             if self.dialect.is_px4 and self.failsafe is None:
                 self.mode = Mode.HOLD  # ready for the next arm + takeoff (arming in AUTO.LAND is refused)
-        elif (not self._took_off and preflight > 0 and now_s - self._armed_at_s >= preflight
+        elif (not self._took_off and delays.preflight_s > 0 and now_s - self._armed_at_s >= delays.preflight_s
               and not isinstance(self.task, TakeoffTask)):
             self.disarm("no takeoff")
 
@@ -375,12 +328,7 @@ class Commander:
         last = self._last_gcs_s
         if last is None or not self.armed:
             return
-        if self.dialect.is_px4:
-            act = dll_action(int(self._p("NAV_DLL_ACT")))
-            timeout = self._p("COM_DL_LOSS_T")
-        else:
-            act = ap_gcs_action(int(self._p("FS_GCS_ENABLE")))
-            timeout = self._p("FS_GCS_TIMEOUT")
+        act, timeout = datalink_failsafe(self.params, self.dialect)
         if act is None:
             return
         if now_s - last > timeout and not self._dll_lost:

@@ -47,6 +47,14 @@ def ap_gcs_action(value: int) -> FailsafeAction | None:
     return _AP_GCS_ACTIONS.get(value)
 
 
+def datalink_failsafe(params: ParamStore, dialect: Dialect) -> tuple[FailsafeAction | None, float]:
+    """The data-link-loss action (None: disabled) and its timeout (s): PX4 NAV_DLL_ACT / COM_DL_LOSS_T,
+    ArduPilot FS_GCS_ENABLE / FS_GCS_TIMEOUT."""
+    if dialect.is_px4:
+        return dll_action(int(params.get("NAV_DLL_ACT"))), params.get("COM_DL_LOSS_T")
+    return ap_gcs_action(int(params.get("FS_GCS_ENABLE"))), params.get("FS_GCS_TIMEOUT")
+
+
 def battery_level(remaining: float, params: ParamStore, dialect: Dialect, voltage_v: float) -> int:
     """0 ok, 1 low, 2 critical, 3 emergency (PX4 BAT_*_THR on the remaining fraction; ArduPilot volts)."""
     if dialect.is_px4:

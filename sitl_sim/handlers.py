@@ -146,7 +146,7 @@ def _command(c: Commander, msg: Msg, now_s: float, link: LinkSession) -> list[Ms
         elif c.params.get("SYS_FAILURE_EN") != 1:
             result = DENIED
         else:
-            result = ACCEPTED if c.inject_failure(int(p[0]), int(p[1]), int(p[2])) else UNSUPPORTED
+            result = ACCEPTED if _inject_failure(c, int(p[0]), int(p[1]), int(p[2])) else UNSUPPORTED
     elif cmd == CMD_SET_MESSAGE_INTERVAL:
         ok = math.isfinite(p[0]) and math.isfinite(p[1]) and link.scheduler.set_interval_us(int(p[0]), p[1])
         result = ACCEPTED if ok else DENIED
@@ -155,6 +155,28 @@ def _command(c: Commander, msg: Msg, now_s: float, link: LinkSession) -> list[Ms
     else:
         c.counters.unsupported_commands += 1
     return [_ack(msg, cmd, result), *extra]
+
+
+def _inject_failure(c: Commander, unit: int, failure_type: int, instance: int) -> bool:
+    """MAV_CMD_INJECT_FAILURE: motors (unit 101) and the position estimate (GPS 4 / VIO 6); type 0
+    restores, type 1 (OFF) fails. Returns False for what is not emulated."""
+    if failure_type not in (0, 1):
+        return False
+    off = failure_type == 1
+    if unit == 101:
+        motors = set(range(4)) if instance == 0 else {instance - 1} if 1 <= instance <= 4 else None
+        if motors is None:
+            return False
+        c.motors_off = c.motors_off | motors if off else c.motors_off - motors
+    elif unit in (4, 6):
+        c.position_lost = off
+        if not off and c.failsafe == "position lost":
+            c.failsafe = None
+    else:
+        return False
+    what = {101: f"motor {instance or 'all'}", 4: "position (GPS)", 6: "position (VIO)"}[unit]
+    c.announce(SEV_WARNING, f"fault: {what} {'off' if off else 'restored'} (injected)")
+    return True
 
 
 def _arm_disarm(c: Commander, p: list[float], now_s: float) -> int:
