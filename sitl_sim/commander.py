@@ -1,15 +1,14 @@
-"""The flight controller's commander: arming, modes, failsafes and MAVLink command handling (pure).
+"""The flight controller's commander: arming, modes, failsafes and takeoff/land/RTL tasks (pure).
 
 No sockets and no clock: every entry point takes the simulated time ``now_s``. The commander reads the
-vehicle's state, drives it with :class:`~sitl_sim.types.Setpoint` values (room frame, ENU) and answers
-MAVLink messages with pymavlink message objects that the endpoint encodes. PX4 behaviour by default;
+vehicle's state and drives it with :class:`~sitl_sim.types.Setpoint` values (room frame, ENU);
+:mod:`sitl_sim.handlers` (above it) turns MAVLink messages into its calls. PX4 behaviour by default;
 ``Dialect`` ARDUPILOT switches to ArduPilot Copter's (GUIDED, GUID_TIMEOUT, its parameter names).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
@@ -17,48 +16,28 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 from mission.frames import FrameAlignment
 
 from . import telemetry as tm
-from .failsafe import FailsafeAction, ap_gcs_action, battery_level, dll_action, obl_action
-from .modes import PX4, Dialect, Mode
+from .failsafe import FailsafeAction, battery_level, datalink_failsafe, obl_action
+from .limits import climb_speed_m_s, cruise_speed_m_s, disarm_delays, land_speed_m_s, limit_velocity
+from .modes import Mode
 from .offboard import LocalNedTarget, TargetRejected, decode_target
 from .params import ARDUPILOT_PARAMS, PX4_PARAMS, ParamStore
+from .protocol import (
+    ACCEPTED,
+    DENIED,
+    FAILED,
+    SEV_CRITICAL,
+    SEV_INFO,
+    SEV_NOTICE,
+    SEV_WARNING,
+    TEMPORARILY_REJECTED,
+    CommanderConfig,
+    Counters,
+    LinkSession,
+)
 from .tasks import GotoTask, HoldTask, LandTask, TakeoffTask, Task
 from .types import Setpoint, VehicleModel, VehicleState
 
 _IDENTITY = FrameAlignment()
-ACCEPTED, TEMPORARILY_REJECTED, DENIED, UNSUPPORTED, FAILED = 0, 1, 2, 3, 4
-FORCE_MAGIC = 21196
-SEV_CRITICAL, SEV_WARNING, SEV_NOTICE, SEV_INFO = 2, 4, 5, 6
-
-CMD_NAV_RTL, CMD_NAV_LAND, CMD_NAV_TAKEOFF = 20, 21, 22
-CMD_DO_SET_MODE, CMD_DO_REPOSITION = 176, 192
-CMD_GET_HOME_POSITION, CMD_ARM_DISARM, CMD_INJECT_FAILURE = 410, 400, 420
-CMD_SET_MESSAGE_INTERVAL, CMD_REQUEST_MESSAGE, CMD_REQUEST_CAPABILITIES = 511, 512, 520
-
-
-@dataclass(frozen=True)
-class CommanderConfig:
-    dialect: Dialect = PX4
-    estimator_init_s: float = 2.0  # the position estimate is valid this long after boot
-    system_id: int = 1
-    component_id: int = 1
-
-
-@dataclass
-class LinkSession:
-    """Per-link state the commander keeps: stream rates and who is on the other side."""
-
-    name: str
-    scheduler: tm.StreamScheduler
-    last_gcs_heartbeat_s: float | None = None
-
-
-@dataclass
-class Counters:
-    foreign_target: int = 0  # messages for another system/component
-    bad_setpoints: int = 0  # rejected SET_POSITION_TARGET_LOCAL_NED
-    bad_commands: int = 0  # absurd command parameters (NaN, out of range)
-    unsupported_commands: int = 0
-    by_reason: dict[str, int] = field(default_factory=dict)
 
 
 class Commander:
@@ -88,7 +67,6 @@ class Commander:
         # offboard / GUIDED setpoint stream
         self._offboard_sp: Setpoint | None = None
         self._sp_last_s: float | None = None
-        self._sp_stream_start_s: float | None = None
         self._guided_target_s: float | None = None
         self._dll_lost = False
         self._last_gcs_s: float | None = None
@@ -109,10 +87,12 @@ class Commander:
         return bool(self.vehicle.state.landed) or self._land_detected_s >= 1.0
 
     def offboard_signal_ok(self, now_s: float) -> bool:
-        """PX4's proof of life: setpoints faster than 2 Hz for about a second, the latest fresh."""
-        if self._sp_last_s is None or self._sp_stream_start_s is None:
+        """PX4's offboard check: the latest setpoint is younger than COM_OF_LOSS_T (s) and the estimate
+        it needs (local position / velocity) is valid. One fresh setpoint is enough to enter OFFBOARD;
+        the stream (PX4 asks for > 2 Hz) keeps the signal alive, its loss is COM_OBL_RC_ACT."""
+        if self._sp_last_s is None:
             return False
-        return now_s - self._sp_last_s <= 0.5 and now_s - self._sp_stream_start_s >= 0.9
+        return now_s - self._sp_last_s < self._p("COM_OF_LOSS_T") and self.position_valid(now_s)
 
     def arming_denial(self, now_s: float) -> str | None:
         """Why arming is refused now (pre-arm checks), or None."""
@@ -196,10 +176,10 @@ class Commander:
         """Switch modes as commanded; returns the MAV_RESULT."""
         state = self.vehicle.state
         yaw = float(state.euler_rad[2])
-        if mode == Mode.OFFBOARD and self.dialect.is_px4 and not self.offboard_signal_ok(now_s):
-            return TEMPORARILY_REJECTED
         if mode in (Mode.OFFBOARD, Mode.TAKEOFF, Mode.RTL, Mode.HOLD) and not self.position_valid(now_s):
             return DENIED if self.dialect.is_px4 else FAILED
+        if mode == Mode.OFFBOARD and self.dialect.is_px4 and not self.offboard_signal_ok(now_s):
+            return TEMPORARILY_REJECTED
         if mode == Mode.TAKEOFF:
             self.mode = mode
             if self.armed:
@@ -224,43 +204,15 @@ class Commander:
             self.task = HoldTask(state.position_m, yaw)
         return ACCEPTED
 
-    def inject_failure(self, unit: int, failure_type: int, instance: int) -> bool:
-        """MAV_CMD_INJECT_FAILURE: motors (unit 101) and the position estimate (GPS 4 / VIO 6); type 0
-        restores, type 1 (OFF) fails. Returns False for what is not emulated."""
-        if failure_type not in (0, 1):
-            return False
-        off = failure_type == 1
-        if unit == 101:
-            motors = set(range(4)) if instance == 0 else {instance - 1} if 1 <= instance <= 4 else None
-            if motors is None:
-                return False
-            self.motors_off = self.motors_off | motors if off else self.motors_off - motors
-        elif unit in (4, 6):
-            self.position_lost = off
-            if not off and self.failsafe == "position lost":
-                self.failsafe = None
-        else:
-            return False
-        what = {101: f"motor {instance or 'all'}", 4: "position (GPS)", 6: "position (VIO)"}[unit]
-        self.announce(SEV_WARNING, f"fault: {what} {'off' if off else 'restored'} (injected)")
-        return True
-
     def _land_speed(self) -> float:
-        if self.dialect.is_px4:
-            return self._p("MPC_LAND_SPEED")
-        return self._p("LAND_SPEED") / 100.0
-
-    def _climb_speed(self) -> float:
-        return self._p("MPC_TKO_SPEED") if self.dialect.is_px4 else self._p("WPNAV_SPEED_UP") / 100.0
-
-    def _cruise_speed(self) -> float:
-        return self._p("MPC_XY_CRUISE") if self.dialect.is_px4 else self._p("WPNAV_SPEED") / 100.0
+        return land_speed_m_s(self.params, self.dialect)
 
     def _start_takeoff(self, now_s: float, altitude_m: float | None) -> None:
         state = self.vehicle.state
         if altitude_m is None or not math.isfinite(altitude_m):
             altitude_m = float(self.home_m[2]) + self._p("MIS_TAKEOFF_ALT")
-        self.task = TakeoffTask(state.position_m, altitude_m, self._climb_speed(), float(state.euler_rad[2]))
+        climb = climb_speed_m_s(self.params, self.dialect)
+        self.task = TakeoffTask(state.position_m, altitude_m, climb, float(state.euler_rad[2]))
 
     def _start_rtl(self) -> None:
         state = self.vehicle.state
@@ -268,7 +220,7 @@ class Commander:
         if self.on_ground():
             self.task = HoldTask(state.position_m, float(state.euler_rad[2]))
             return
-        self.task = GotoTask(state.position_m, target, min(self._cruise_speed(), 1.0), 0.5,
+        self.task = GotoTask(state.position_m, target, min(cruise_speed_m_s(self.params, self.dialect), 1.0), 0.5,
                              float(state.euler_rad[2]))
 
     # ------------------------------------------------------------------------------------------------
@@ -288,7 +240,7 @@ class Commander:
             self._took_off = True
         if self.mode == Mode.OFFBOARD and self._offboard_sp is not None and not isinstance(
                 self.task, TakeoffTask):
-            self.vehicle.set_setpoint(self._limit(self._offboard_sp))
+            self.vehicle.set_setpoint(limit_velocity(self._offboard_sp, self.params, self.dialect))
             return
         sp = self.task.update(dt, state.position_m)
         self.vehicle.set_setpoint(sp)
@@ -309,17 +261,6 @@ class Commander:
                    and task.ramp.position_m[2] < float(state.position_m[2]) - 0.3)
         self._land_detected_s = self._land_detected_s + dt if stalled else 0.0
 
-    def _limit(self, sp: Setpoint) -> Setpoint:
-        if sp.velocity_m_s is None or not self.dialect.is_px4:
-            return sp
-        v = np.array(sp.velocity_m_s, dtype=float)
-        vxy_max = self._p("MPC_XY_VEL_MAX")
-        n = float(np.hypot(v[0], v[1]))
-        if n > vxy_max:
-            v[:2] *= vxy_max / n
-        v[2] = min(max(v[2], -self._p("MPC_Z_VEL_MAX_DN")), self._p("MPC_Z_VEL_MAX_UP"))
-        return Setpoint(sp.position_m, v, sp.acceleration_m_s2, sp.yaw_rad, sp.yaw_rate_rad_s)
-
     def _check_landing(self, now_s: float, state: VehicleState) -> None:
         if not self.armed:
             self._landed_since_s = None
@@ -330,22 +271,13 @@ class Commander:
         if self._landed_since_s is None:
             self._landed_since_s = now_s
         landed_for = now_s - self._landed_since_s
-        # PX4: COM_DISARM_LAND > 0 disarms that long after any landing (any mode); ArduPilot: at once in
-        # LAND, after DISARM_DELAY otherwise. Before a takeoff: COM_DISARM_PRFLT / DISARM_DELAY.
-        if self.dialect.is_px4:
-            after_land = self._p("COM_DISARM_LAND")
-            preflight = self._p("COM_DISARM_PRFLT")
-            enabled = after_land > 0
-        else:
-            after_land = 0.0 if self.mode == Mode.LAND else self._p("DISARM_DELAY")
-            preflight = self._p("DISARM_DELAY")
-            enabled = self.mode == Mode.LAND or after_land > 0
-        if (self._took_off and enabled and landed_for >= after_land
+        delays = disarm_delays(self.params, self.dialect, self.mode == Mode.LAND)
+        if (self._took_off and delays.enabled and landed_for >= delays.after_land_s
                 and not isinstance(self.task, TakeoffTask)):
             self.disarm("landed")
             if self.dialect.is_px4 and self.failsafe is None:
                 self.mode = Mode.HOLD  # ready for the next arm + takeoff (arming in AUTO.LAND is refused)
-        elif (not self._took_off and preflight > 0 and now_s - self._armed_at_s >= preflight
+        elif (not self._took_off and delays.preflight_s > 0 and now_s - self._armed_at_s >= delays.preflight_s
               and not isinstance(self.task, TakeoffTask)):
             self.disarm("no takeoff")
 
@@ -366,7 +298,7 @@ class Commander:
         # offboard / guided setpoint loss
         if self.armed and self.mode == Mode.OFFBOARD and self._offboard_sp is not None:
             age = math.inf if self._sp_last_s is None else now_s - self._sp_last_s
-            if self.dialect.is_px4 and age > self._p("COM_OF_LOSS_T"):
+            if self.dialect.is_px4 and age >= self._p("COM_OF_LOSS_T"):
                 act = obl_action(int(self._p("COM_OBL_RC_ACT")))
                 self.announce(SEV_CRITICAL, "Failsafe: no offboard")
                 self._offboard_sp = None
@@ -396,12 +328,7 @@ class Commander:
         last = self._last_gcs_s
         if last is None or not self.armed:
             return
-        if self.dialect.is_px4:
-            act = dll_action(int(self._p("NAV_DLL_ACT")))
-            timeout = self._p("COM_DL_LOSS_T")
-        else:
-            act = ap_gcs_action(int(self._p("FS_GCS_ENABLE")))
-            timeout = self._p("FS_GCS_TIMEOUT")
+        act, timeout = datalink_failsafe(self.params, self.dialect)
         if act is None:
             return
         if now_s - last > timeout and not self._dll_lost:
@@ -446,13 +373,6 @@ class Commander:
     # ------------------------------------------------------------------------------------------------
     # incoming messages
 
-    def handle(self, msg: mavlink.MAVLink_message, now_s: float, link: LinkSession
-               ) -> list[mavlink.MAVLink_message]:
-        """React to one decoded message; return the replies for the link it came on."""
-        from .handlers import handle_message  # local import keeps the module graph acyclic
-
-        return handle_message(self, msg, now_s, link)
-
     def note_gcs_heartbeat(self, now_s: float, link: LinkSession) -> None:
         link.last_gcs_heartbeat_s = now_s
         self._last_gcs_s = now_s
@@ -467,8 +387,6 @@ class Commander:
             self.counters.bad_setpoints += 1
             self.counters.by_reason[sp.name] = self.counters.by_reason.get(sp.name, 0) + 1
             return sp
-        if self._sp_last_s is None or now_s - self._sp_last_s > 0.5:
-            self._sp_stream_start_s = now_s
         self._sp_last_s = now_s
         if not self.dialect.is_px4:
             if self.mode != Mode.OFFBOARD or not self.armed or self.on_ground() and not self._took_off:

@@ -1,5 +1,8 @@
 """MAVLink message and command dispatch for the :class:`~sitl_sim.commander.Commander` (pure).
 
+The layer above the commander: the endpoint hands each decoded message to :func:`handle_message`, which
+calls the commander's state machine and returns the replies.
+
 COMMAND_LONG and COMMAND_INT share one table; every command gets exactly one COMMAND_ACK addressed to
 the sender (UNSUPPORTED for what is not emulated). Messages for another system or component are dropped
 and counted.
@@ -8,12 +11,15 @@ and counted.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Any, TypeAlias
+from typing import Any, TypeAlias
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from . import telemetry as tm
-from .commander import (
+from .commander import Commander
+from .modes import Mode, px4_split
+from .offboard import LocalNedTarget
+from .protocol import (
     ACCEPTED,
     CMD_ARM_DISARM,
     CMD_DO_SET_MODE,
@@ -28,14 +34,11 @@ from .commander import (
     DENIED,
     FAILED,
     FORCE_MAGIC,
+    SEV_WARNING,
     TEMPORARILY_REJECTED,
     UNSUPPORTED,
+    LinkSession,
 )
-from .modes import Mode
-from .offboard import LocalNedTarget
-
-if TYPE_CHECKING:
-    from .commander import Commander, LinkSession
 
 Msg: TypeAlias = Any  # decoded pymavlink messages carry their fields as dynamic attributes
 MAV_TYPE_GCS = 6
@@ -53,6 +56,7 @@ def _for_us(c: Commander, msg: Msg) -> bool:
 
 
 def handle_message(c: Commander, msg: Msg, now_s: float, link: LinkSession) -> list[Msg]:
+    """React to one decoded message (simulated time ``now_s``); return the replies for its link."""
     kind = msg.get_type()
     if kind == "HEARTBEAT":
         if msg.get_srcSystem() != c.config.system_id or msg.type == MAV_TYPE_GCS:
@@ -91,9 +95,7 @@ def handle_message(c: Commander, msg: Msg, now_s: float, link: LinkSession) -> l
 
 
 def _split_custom_mode(c: Commander, custom_mode: int) -> tuple[int, int]:
-    if c.dialect.is_px4:
-        return (custom_mode >> 16) & 0xFF, (custom_mode >> 24) & 0xFF
-    return custom_mode, 0
+    return px4_split(custom_mode) if c.dialect.is_px4 else (custom_mode, 0)
 
 
 def _ack(msg: Msg, command: int, result: int) -> Msg:
@@ -144,7 +146,7 @@ def _command(c: Commander, msg: Msg, now_s: float, link: LinkSession) -> list[Ms
         elif c.params.get("SYS_FAILURE_EN") != 1:
             result = DENIED
         else:
-            result = ACCEPTED if c.inject_failure(int(p[0]), int(p[1]), int(p[2])) else UNSUPPORTED
+            result = ACCEPTED if _inject_failure(c, int(p[0]), int(p[1]), int(p[2])) else UNSUPPORTED
     elif cmd == CMD_SET_MESSAGE_INTERVAL:
         ok = math.isfinite(p[0]) and math.isfinite(p[1]) and link.scheduler.set_interval_us(int(p[0]), p[1])
         result = ACCEPTED if ok else DENIED
@@ -153,6 +155,28 @@ def _command(c: Commander, msg: Msg, now_s: float, link: LinkSession) -> list[Ms
     else:
         c.counters.unsupported_commands += 1
     return [_ack(msg, cmd, result), *extra]
+
+
+def _inject_failure(c: Commander, unit: int, failure_type: int, instance: int) -> bool:
+    """MAV_CMD_INJECT_FAILURE: motors (unit 101) and the position estimate (GPS 4 / VIO 6); type 0
+    restores, type 1 (OFF) fails. Returns False for what is not emulated."""
+    if failure_type not in (0, 1):
+        return False
+    off = failure_type == 1
+    if unit == 101:
+        motors = set(range(4)) if instance == 0 else {instance - 1} if 1 <= instance <= 4 else None
+        if motors is None:
+            return False
+        c.motors_off = c.motors_off | motors if off else c.motors_off - motors
+    elif unit in (4, 6):
+        c.position_lost = off
+        if not off and c.failsafe == "position lost":
+            c.failsafe = None
+    else:
+        return False
+    what = {101: f"motor {instance or 'all'}", 4: "position (GPS)", 6: "position (VIO)"}[unit]
+    c.announce(SEV_WARNING, f"fault: {what} {'off' if off else 'restored'} (injected)")
+    return True
 
 
 def _arm_disarm(c: Commander, p: list[float], now_s: float) -> int:
@@ -165,18 +189,18 @@ def _arm_disarm(c: Commander, p: list[float], now_s: float) -> int:
             return ACCEPTED
         if not forced:
             if not c.on_ground():
-                c.announce(4, "Arming denied: not landed")
+                c.announce(SEV_WARNING, "Arming denied: not landed")
                 return DENIED
             reason = c.arming_denial(now_s)
             if reason is not None:
-                c.announce(4, f"Arming denied: {reason}")
+                c.announce(SEV_WARNING, f"Arming denied: {reason}")
                 return TEMPORARILY_REJECTED
         c.arm(now_s)
         return ACCEPTED
     if not c.armed:
         return ACCEPTED
     if not forced and not c.on_ground():
-        c.announce(4, "Disarming denied: not landed")
+        c.announce(SEV_WARNING, "Disarming denied: not landed")
         return DENIED
     c.disarm("forced" if forced else "external command")
     return ACCEPTED

@@ -78,7 +78,7 @@ def take_off(c: UdpClient, alt: float = 1.0) -> None:
 
 
 def test_energy_meter_on_a_flown_mission_agrees_with_the_sitl_battery(sitl: Callable[..., Any]) -> None:
-    h = sitl(10, "--speedup", "4", map_path=ROOM)
+    h = sitl(17, "--speedup", "4", map_path=ROOM)
     c = UdpClient(h.api_port)
     rec = Recorder(c)
     try:
