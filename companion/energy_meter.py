@@ -25,10 +25,14 @@ from .telemetry import Snapshot
 class EnergyMeter:
     """Accumulates the model's and the battery's energy (J) from telemetry snapshots.
 
+    ``name`` ("model") is what the flight summary records as ``energy_source``.
+
     ``sample_s`` is the shortest interval between two samples the model integrates (the acceleration is
     the velocity difference over it; shorter snapshot gaps are merged). A gap longer than ``max_gap_s``
     (telemetry lost) is bridged at the power of its start.
     """
+
+    name = "model"
 
     def __init__(self, vehicle: Vehicle, sample_s: float = 0.1, max_gap_s: float = 2.0):
         if not sample_s > 0.0 or not max_gap_s > sample_s:

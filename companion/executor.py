@@ -27,6 +27,7 @@ from companion.clock import Clock
 from companion.commands import Abort, Goto, Hold, Land, MapUpdate, MissionCommand, Reply, command_name
 from companion.config import Config
 from companion.dialects.base import Dialect, DialectError
+from companion.energy_meter import EnergyMeter
 from companion.failsafe_supervisor import FailsafeSupervisor
 from companion.flight_context import Flight, MissionAbort, Parts, PreflightError, vec3
 from companion.flight_summary import FlightSummary, LinkSummary, MissionResult, SetpointSummary
@@ -35,7 +36,7 @@ from companion.interfaces import Link, Planner, TelemetrySource
 from companion.map_updates import MapHolder
 from companion.mission_state import AT_REST, MissionState, StateBoard
 from companion.planning import PlanningError, plan_leg
-from companion.recorder import Ending, EnergySource, FlightRecorder, PlannedEnergy
+from companion.recorder import Ending, EnergySource, FlightRecorder
 from companion.setpoints import Streamer
 from companion.status import MissionStatus
 from companion.step_flight import arm_and_takeoff, fly_legs
@@ -85,7 +86,7 @@ class Executor:
     def __init__(self, cfg: Config, link: Link, telemetry: TelemetrySource, dialect: Dialect, room_map: RoomMap,
                  map_path: str, events: EventLog, clock: Clock, *, planner: Planner = plan_leg,
                  stop: threading.Event | None = None, origin_m: tuple[float, float, float] | None = None,
-                 energy: Callable[[], EnergySource] = PlannedEnergy,
+                 energy: Callable[[], EnergySource] | None = None,
                  notify: Callable[[str], object] | None = None):
         self.cfg = cfg
         self.link = link
@@ -101,7 +102,7 @@ class Executor:
                                  cfg.setpoints.rate_hz, realtime_priority=cfg.setpoints.realtime_priority)
         self.liveness = Liveness(clock)
         self.board = StateBoard(events, notify)
-        self._energy = energy
+        self._energy = energy or (lambda: EnergyMeter(cfg.vehicle_model))  # the vehicle model, whole flight
         self._commands: queue.Queue[MissionCommand] = queue.Queue()
         self.parts = Parts(cfg, VehicleActions(link, telemetry, dialect, clock, self.stop), telemetry,
                            self.streamer, self.maps, self.board, self._commands, events, clock, planner,

@@ -56,12 +56,13 @@ class FlightSummary:
     frame_origin_m: Vec3 | None = None
     frame_yaw_deg: float | None = None
     planned_length_m: float | None = None  # outbound + return as planned
+    planned_energy_j: float | None = None  # the planner's estimate for the two legs (no takeoff, hover, landing)
     flown_length_m: float = 0.0  # along the legs, from telemetry
     max_tracking_error_m: float = 0.0
     min_clearance_m: float | None = None  # None: never measured on a leg
     duration_s: float = 0.0
-    energy_j: float | None = None  # the energy source's figure (today: the planner's estimate)
-    energy_source: str = "planned"
+    energy_j: float | None = None  # the whole flight from the vehicle model (the energy source's figure)
+    energy_source: str = "model"
     battery_energy_used_j: float | None = None  # the autopilot's own count, None if it reports none
     battery_pct_end: float | None = None
     arrived: bool = False
@@ -92,6 +93,7 @@ class FlightSummary:
             "min_clearance_m": self.min_clearance_m,
             "duration_s": self.duration_s,
             "energy_j": self.energy_j,
+            "planned_energy_j": self.planned_energy_j,
             "energy_source": self.energy_source,
             "battery_energy_used_j": self.battery_energy_used_j,
             "battery_pct_end": self.battery_pct_end,

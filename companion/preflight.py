@@ -29,19 +29,6 @@ class Check:
 
 
 @dataclass(frozen=True)
-class BatteryBudget:
-    capacity_wh: float
-    hover_power_w: float
-    reserve_pct: float
-
-
-def mission_energy_j(plan_energies_j: Sequence[float], hover_s: float, extra_s: float, hover_power_w: float) -> float:
-    """Planned leg energies plus hovering at the place and the climb/descent time at hover power
-    (the older, coarser budget; :func:`mission_budget` splits the phases with the vehicle model)."""
-    return float(sum(plan_energies_j)) + hover_power_w * (hover_s + extra_s)
-
-
-@dataclass(frozen=True)
 class EnergyBudget:
     """Pack energy (J) of each phase of a planned mission."""
 
@@ -87,16 +74,6 @@ def check_telemetry(s: Snapshot, timeout_s: float) -> Check:
     if stale:
         return Check("telemetry", False, "not fresh: " + ", ".join(stale))
     return Check("telemetry", True, f"fresh (loss {s.loss_pct:.1f} %)")
-
-
-def check_battery(s: Snapshot, needed_j: float, budget: BatteryBudget) -> Check:
-    if s.battery_pct is None:
-        return Check("battery", False, "battery level not reported by the flight controller")
-    needed_pct = 100.0 * needed_j / (budget.capacity_wh * 3600.0)
-    left = s.battery_pct - needed_pct
-    ok = left >= budget.reserve_pct
-    return Check("battery", ok, f"{s.battery_pct:.0f} % now, mission needs {needed_pct:.1f} % "
-                 f"({needed_j:.0f} J), {left:.0f} % would remain (reserve {budget.reserve_pct:.0f} %)")
 
 
 def check_plans(plans: dict[str, Any]) -> Check:

@@ -1,16 +1,17 @@
 """The flight recorder: what one mission did, accumulated tick by tick, into a :class:`FlightSummary`.
 
-Pure bookkeeping (no sockets, no clock: times come in as arguments). The energy figure comes from a small
-replaceable :class:`EnergySource`; today :class:`PlannedEnergy` (the planner's estimate for the two legs,
-and the autopilot's own battery count). Anything with ``update(snapshot)``, ``energy_j`` and
-``battery_energy_used_j`` (and a ``name``) can take its place.
+Pure bookkeeping (no sockets, no clock: times come in as arguments). The energy figures come from a small
+replaceable :class:`EnergySource`: the daemon uses :class:`companion.energy_meter.EnergyMeter` (the vehicle
+model's energy of the whole flight, and the autopilot's own battery count). Anything with
+``update(snapshot)``, ``energy_j`` and ``battery_energy_used_j`` (and a ``name``) can take its place. The
+planner's estimate for the two legs is kept apart, as ``planned_energy_j``.
 """
 
 from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -21,7 +22,6 @@ from companion.flight_summary import FailsafeParam, FlightSummary, LinkSummary, 
 from companion.telemetry import Snapshot
 
 Vec3 = tuple[float, float, float]
-MAH_TO_COULOMB = 3.6  # 1 mAh = 3.6 C; x volts = joules
 
 
 class EnergySource(Protocol):
@@ -34,42 +34,6 @@ class EnergySource(Protocol):
 
     @property
     def battery_energy_used_j(self) -> float | None: ...
-
-
-def battery_energy_used_j(snap: Snapshot) -> float | None:
-    """The autopilot's count of energy drawn, J: BATTERY_STATUS energy_consumed, else current_consumed x
-    voltage; None when the telemetry has neither."""
-    if snap.battery_energy_used_j is not None:
-        return snap.battery_energy_used_j
-    if snap.battery_consumed_mah is not None and snap.battery_v is not None:
-        return snap.battery_consumed_mah * MAH_TO_COULOMB * snap.battery_v
-    return None
-
-
-class PlannedEnergy:
-    """Energy as the planner estimated it for the planned legs; the battery figure from telemetry."""
-
-    name = "planned"
-
-    def __init__(self) -> None:
-        self._planned_j: float | None = None
-        self._used_j: float | None = None
-
-    def plan(self, leg_energies_j: Iterable[float]) -> None:
-        self._planned_j = sum(float(e) for e in leg_energies_j)
-
-    def update(self, snapshot: Snapshot) -> None:
-        used = battery_energy_used_j(snapshot)
-        if used is not None:
-            self._used_j = used
-
-    @property
-    def energy_j(self) -> float | None:
-        return self._planned_j
-
-    @property
-    def battery_energy_used_j(self) -> float | None:
-        return self._used_j
 
 
 @dataclass(frozen=True)
@@ -91,8 +55,8 @@ class Ending:
 class FlightRecorder:
     """Flown length along the legs, worst tracking error and clearance, replans, failsafes, the track."""
 
-    def __init__(self, energy: EnergySource | None = None, track_points: int = 2000):
-        self.energy: EnergySource = energy if energy is not None else PlannedEnergy()
+    def __init__(self, energy: EnergySource, track_points: int = 2000):
+        self.energy = energy
         self.track: deque[Vec3] = deque(maxlen=track_points)
         self.reset()
 
@@ -104,6 +68,7 @@ class FlightRecorder:
         self.replan_times_s: list[float] = []
         self.failsafes: list[str] = []
         self.planned_length_m: float | None = None
+        self.planned_energy_j: float | None = None
         self.arrived = False
         self.landed_position_m: Vec3 | None = None
         self.param_reports: list[ParamReport] = []
@@ -112,8 +77,7 @@ class FlightRecorder:
     def plan(self, lengths_m: Sequence[float], energies_j: Sequence[float]) -> None:
         """The two legs as planned before arming."""
         self.planned_length_m = sum(float(x) for x in lengths_m)
-        if isinstance(self.energy, PlannedEnergy):
-            self.energy.plan(energies_j)
+        self.planned_energy_j = sum(float(e) for e in energies_j)
 
     def sample(self, snap: Snapshot, *, in_flight: bool, on_leg: bool, measure: bool,
                setpoint_m: Vec3 | None, clearance_m: float | None) -> None:
@@ -140,7 +104,8 @@ class FlightRecorder:
         return FlightSummary(
             result=end.result, exit_reason=end.reason, exit_code=end.exit_code, map=map_name, map_path=map_path,
             place=place, dialect=dialect, frame_origin_m=end.frame_origin_m, frame_yaw_deg=end.frame_yaw_deg,
-            planned_length_m=self.planned_length_m, flown_length_m=round(self.flown_m, 3),
+            planned_length_m=self.planned_length_m, planned_energy_j=self.planned_energy_j,
+            flown_length_m=round(self.flown_m, 3),
             max_tracking_error_m=round(self.max_err_m, 3),
             min_clearance_m=None if not math.isfinite(self.min_clear_m) else round(self.min_clear_m, 3),
             duration_s=round(end.duration_s, 2), energy_j=self.energy.energy_j,

@@ -16,6 +16,7 @@ from companion.planning import PlanningError
 from mission.frames import FrameAlignment
 
 LEGS = ("outbound", "return")
+GROUND_S = 5.0  # armed on the dock before the climb: the pre-stream, the arm and the mode switch
 
 
 def check_before_arming(f: Flight) -> None:
@@ -58,12 +59,10 @@ def check_before_arming(f: Flight) -> None:
         assert outbound is not None
         f.planned_path = np.asarray(outbound.path)
         f.recorder.plan([p.length_m for p in feasible], [p.energy_j for p in feasible])
-        extra_s = 2 * dock[2] / min(cfg.mission.takeoff_speed_m_s, cfg.mission.land_speed_m_s) + 10.0
-        needed = preflight.mission_energy_j([p.energy_j for p in feasible], cfg.mission.hover_s, extra_s,
-                                            cfg.safety.hover_power_w)
-        budget = preflight.BatteryBudget(cfg.safety.battery_capacity_wh, cfg.safety.hover_power_w,
-                                         cfg.safety.battery_reserve_pct)
-        checks.append(preflight.check_battery(f.snapshot(), needed, budget))
+        budget = preflight.mission_budget(cfg.vehicle_model, [p.energy_j for p in feasible], cfg.mission.hover_s,
+                                          dock[2], cfg.mission.takeoff_speed_m_s, cfg.mission.land_speed_m_s,
+                                          ground_s=GROUND_S)
+        checks.append(preflight.check_battery_budget(f.snapshot(), budget, cfg.vehicle_model))
     reports = parts.actions.read_failsafe_params()
     f.recorder.param_reports = reports
     checks.append(preflight.check_params(reports))

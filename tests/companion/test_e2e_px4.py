@@ -31,6 +31,10 @@ def check_mission(flight, place_point, dock):  # type: ignore[no-untyped-def]
     assert s["result"] == "completed" and s["arrived"] is True
     assert s["dialect"] in ("px4", "ardupilot")
     assert s["planned_length_m"] > 0 and s["flown_length_m"] > 0.8 * s["planned_length_m"]
+    # one vehicle model: its energy of the whole flight agrees with what the SITL's pack counted
+    assert s["energy_source"] == "model" and s["battery_energy_used_j"] is not None, s
+    assert s["energy_j"] == pytest.approx(s["battery_energy_used_j"], rel=0.15), s
+    assert s["energy_j"] > s["planned_energy_j"] > 0  # takeoff, hover, landing and the ground are in it too
     assert_logs_intact(flight)
     for name in ("plan-outbound.json", "plan-return.json"):
         assert (flight.log_dir() / name).exists()

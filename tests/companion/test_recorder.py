@@ -8,11 +8,13 @@ import pytest
 
 from companion import failsafe as fs
 from companion.dialects.base import ParamReport
+from companion.energy_meter import EnergyMeter
 from companion.failsafe_supervisor import Phase, Response, respond
 from companion.flight_summary import FlightSummary, LinkSummary, MissionResult, SetpointSummary
-from companion.recorder import Ending, FlightRecorder, PlannedEnergy, battery_energy_used_j
+from companion.recorder import Ending, FlightRecorder
 from companion.summary_table import print_summary, summary_file_rows
 from companion.telemetry import Snapshot
+from mission.vehicle import default_vehicle
 
 # every key summary.json had before the executor was split: readers of old logs rely on them
 LEGACY_KEYS = {"result", "exit_reason", "exit_code", "map", "map_path", "place", "dialect", "frame",
@@ -34,8 +36,12 @@ def snap(position: tuple[float, float, float] | None, **kw: object) -> Snapshot:
     return Snapshot(time_s=0.0, position_m=position, **kw)  # type: ignore[arg-type]
 
 
+def meter() -> EnergyMeter:
+    return EnergyMeter(default_vehicle())
+
+
 def test_recorder_counts_leg_length_error_and_clearance_only_where_they_mean_something():
-    r = FlightRecorder()
+    r = FlightRecorder(meter())
     r.plan([3.0, 4.0], [100.0, 120.0])
     r.sample(snap((0.0, 0.0, 1.0)), in_flight=False, on_leg=True, measure=True, setpoint_m=None, clearance_m=0.5)
     assert not r.track  # not in flight: no track
@@ -54,7 +60,8 @@ def test_recorder_counts_leg_length_error_and_clearance_only_where_they_mean_som
     r.failsafes = ["tracking_error"]
     r.param_reports = [ParamReport("COM_OF_LOSS_T", 1.0, True, "ok")]
     s = r.summary(ending(), map_name="small", map_path="small.yaml", place="shelf", dialect="px4")
-    assert s.planned_length_m == 7.0 and s.energy_j == 220.0 and s.energy_source == "planned"
+    assert s.planned_length_m == 7.0 and s.planned_energy_j == 220.0 and s.energy_source == "model"
+    assert s.energy_j == 0.0  # every sample at t = 0: no time, no energy
     assert s.flown_length_m == 2.0 and s.min_clearance_m == 0.2 and s.duration_s == 12.35
     assert s.replan_times_s == (0.031,) and s.battery_energy_used_j is None
     d = s.to_dict()
@@ -66,23 +73,11 @@ def test_recorder_counts_leg_length_error_and_clearance_only_where_they_mean_som
 
 
 def test_a_mission_that_never_measured_a_clearance_says_none():
-    s = FlightRecorder().summary(ending(result=MissionResult.REFUSED, exit_code=2, reason="plan: infeasible"),
+    s = FlightRecorder(meter()).summary(ending(result=MissionResult.REFUSED, exit_code=2, reason="plan: infeasible"),
                                  map_name="m", map_path="m.yaml", place="x", dialect="px4")
-    assert s.min_clearance_m is None and s.planned_length_m is None and s.energy_j is None
+    assert s.min_clearance_m is None and s.planned_length_m is None and s.planned_energy_j is None
+    assert s.energy_j == 0.0
     assert s.to_dict()["result"] == "refused"
-
-
-def test_battery_energy_from_the_autopilot_counts():
-    assert battery_energy_used_j(snap(None, battery_energy_used_j=1234.0, battery_consumed_mah=99.0,
-                                      battery_v=16.0)) == 1234.0
-    # no energy_consumed: current_consumed x voltage (100 mAh = 360 C, at 16 V = 5760 J)
-    assert battery_energy_used_j(snap(None, battery_consumed_mah=100.0, battery_v=16.0)) == pytest.approx(5760.0)
-    assert battery_energy_used_j(snap(None, battery_consumed_mah=100.0)) is None
-    assert battery_energy_used_j(snap(None)) is None
-    e = PlannedEnergy()
-    e.update(snap(None, battery_energy_used_j=10.0))
-    e.update(snap(None))  # a sample without the figure keeps the last one
-    assert e.battery_energy_used_j == 10.0 and e.energy_j is None
 
 
 def test_the_recorder_takes_any_energy_source():
@@ -111,9 +106,10 @@ def test_the_recorder_takes_any_energy_source():
 
 
 def test_summary_table_of_a_flight_summary():
-    r = FlightRecorder()
+    r = FlightRecorder(meter())
     r.plan([3.0, 4.0], [3600.0, 3600.0])
     s = r.summary(ending(), map_name="small", map_path="small.yaml", place="shelf", dialect="px4").to_dict()
+    s["energy_j"] = 7200.0
     rows = dict(summary_file_rows(s))
     assert rows["result"] == "completed" and rows["planned length"] == "7.00 m"
     assert rows["energy"] == "7200 J (2.00 Wh)" and rows["failsafes"] == "none"
