@@ -106,6 +106,13 @@ class Watcher:
                     return
                 time.sleep(0.02)
 
+    def inject_fault(self, spec: str) -> None:
+        """Ask the SITL (started with --fault-control) for a fault now: STATUSTEXT "fault:SPEC", whose @T
+        counts from its receipt. The SITL announces the fault's start as STATUSTEXT "fault: ..."."""
+        text = f"fault:{spec}"
+        assert len(text) <= 50, text
+        self.conn.mav.statustext_send(6, text.encode())
+
     def close(self) -> None:
         self._stop.set()
         if self._thread is not None:

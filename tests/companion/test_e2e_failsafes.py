@@ -1,6 +1,7 @@
 """Every companion failsafe provoked against sitl_sim; each must end safe (holding, landed or disarmed)
-with its logs intact. SITL faults are scheduled in SITL time (speedup 1): the apartment mission is in
-the air from about 7 s to 22 s after the SITL starts, so faults start at 12 s.
+with its logs intact. Faults are injected when the companion reports its outbound leg (STATUSTEXT
+"fault:SPEC" through the SITL's --fault-control), not at a fixed SITL time: how long the preflight plan
+takes depends on the machine's load, and a fault scheduled in SITL time once fell before the takeoff.
 """
 
 from __future__ import annotations
@@ -49,10 +50,18 @@ def wait_state(flight, states, timeout_s=40.0):  # type: ignore[no-untyped-def]
     return sock
 
 
+def fly_with_fault_on_the_leg(flight, spec, to="armchair", timeout_s=150.0):  # type: ignore[no-untyped-def]
+    """Start the mission and inject ``spec`` as soon as the companion flies its outbound leg."""
+    flight.start_companion(to)
+    wait_state(flight, ("outbound",), timeout_s=90.0)
+    flight.watcher.inject_fault(spec)
+    return flight.wait(timeout_s)
+
+
 def test_link_cut_lands_after_heartbeat_loss(flight_factory):  # type: ignore[no-untyped-def]
-    f = flight_factory(APARTMENT, "--fault", "cut:5@12",
+    f = flight_factory(APARTMENT, "--fault-control",
                        config=merged(FAST, {"link": {"heartbeat_timeout_s": 1.5}})).start_sitl()
-    rc = f.fly("armchair")
+    rc = fly_with_fault_on_the_leg(f, "cut:5@0")
     assert rc == 1, f.output()
     assert [e["reason"] for e in failsafes(f)][:1] == ["heartbeat_lost"]
     assert_landed_disarmed(f)
@@ -61,9 +70,9 @@ def test_link_cut_lands_after_heartbeat_loss(flight_factory):  # type: ignore[no
 
 
 def test_stale_telemetry_lands(flight_factory):  # type: ignore[no-untyped-def]
-    f = flight_factory(APARTMENT, "--fault", "loss:97@12+6", "--seed", "3",
+    f = flight_factory(APARTMENT, "--fault-control", "--seed", "3",
                        config=merged(FAST, {"safety": {"telemetry_timeout_s": 0.5}})).start_sitl()
-    rc = f.fly("armchair")
+    rc = fly_with_fault_on_the_leg(f, "loss:97@0+6")
     assert rc == 1, f.output()
     reasons = [e["reason"] for e in failsafes(f)]
     assert {"telemetry_stale", "heartbeat_lost"} & set(reasons), reasons
@@ -72,9 +81,9 @@ def test_stale_telemetry_lands(flight_factory):  # type: ignore[no-untyped-def]
 
 
 def test_battery_sag_lands(flight_factory):  # type: ignore[no-untyped-def]
-    f = flight_factory(APARTMENT, "--fault", "sag:2.5@12",
+    f = flight_factory(APARTMENT, "--fault-control",
                        config=merged(FAST, {"safety": {"battery_min_v": 11.0}})).start_sitl()
-    rc = f.fly("armchair")
+    rc = fly_with_fault_on_the_leg(f, "sag:2.5")
     assert rc == 1, f.output()
     assert [e["reason"] for e in failsafes(f)][:1] == ["battery_low"]
     assert_landed_disarmed(f)
@@ -82,15 +91,17 @@ def test_battery_sag_lands(flight_factory):  # type: ignore[no-untyped-def]
 
 
 def test_wind_gust_trips_tracking_and_replans(flight_factory):  # type: ignore[no-untyped-def]
-    f = flight_factory(APARTMENT, "--fault", "gust:0,-12,0@10+2",
-                       config=merged(FAST, {"safety": {"tracking_error_max_m": 0.12}})).start_sitl()
-    rc = f.fly("armchair")
+    """A gust blows the vehicle off its path: the tracking failsafe holds, replans from where it is, and
+    the mission still completes (a replan, not an abort, is the documented action)."""
+    f = flight_factory(APARTMENT, "--fault-control",
+                       config=merged(FAST, {"safety": {"tracking_error_max_m": 0.25}})).start_sitl()
+    rc = fly_with_fault_on_the_leg(f, "gust:0,-25,0@0+2")
     reasons = [e["reason"] for e in failsafes(f)]
     assert reasons, f"no failsafe tripped: {f.output()}"
     assert set(reasons) & {"tracking_error", "predicted_breach"}, reasons
-    assert rc in (0, 1), f.output()
-    if rc == 0:  # replanned and finished
-        assert any(e["kind"] == "plan" and "replanned" in e["message"] for e in f.events())
+    assert rc == 0, f.output()
+    assert any(e["kind"] == "plan" and "replanned" in e["message"] for e in f.events())
+    assert f.summary()["result"] == "completed"
     assert_landed_disarmed(f)
     assert f.watcher.min_margin_m(f.room_map) >= -0.1
     assert_logs_intact(f)
