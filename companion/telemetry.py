@@ -58,6 +58,12 @@ class Snapshot:
     battery_current_a: float | None = None
     battery_energy_used_j: float | None = None
     landed_state: str = "UNKNOWN"
+    # the autopilot's own position-controller target (POSITION_TARGET_LOCAL_NED; PX4 sends it at 10 Hz on
+    # its onboard link); NaN components are fields the autopilot does not control
+    target_position_ned_m: Vec3 | None = None
+    target_velocity_ned_m_s: Vec3 | None = None
+    target_position_m: Vec3 | None = None  # room frame ENU
+    target_velocity_m_s: Vec3 | None = None  # room frame ENU
     prearm_ok: bool | None = None
     loss_pct: float = 0.0
     latency_s: float | None = None
@@ -166,9 +172,30 @@ class Telemetry:
             cells = [c for c in bs.voltages if c != 65535]
             if cells and "battery_v" not in values:
                 values["battery_v"] = sum(cells) / 1000.0
+        if "POSITION_TARGET_LOCAL_NED" in latest:
+            pt = latest["POSITION_TARGET_LOCAL_NED"][0]
+            t_ned = np.array([pt.x, pt.y, pt.z], dtype=float)
+            tv_ned = np.array([pt.vx, pt.vy, pt.vz], dtype=float)
+            values.update(
+                target_position_ned_m=_vec(t_ned), target_velocity_ned_m_s=_vec(tv_ned),
+                target_position_m=_vec(_keep_nan(self.alignment.local_ned_to_room, t_ned)),
+                target_velocity_m_s=_vec(_keep_nan(self.alignment.ned_vector_to_room, tv_ned)),
+            )
         if "EXTENDED_SYS_STATE" in latest:
             values["landed_state"] = LANDED_STATES.get(latest["EXTENDED_SYS_STATE"][0].landed_state, "UNKNOWN")
         return Snapshot(**values)
+
+
+def _keep_nan(convert: Callable[[Any], Any], v_ned: np.ndarray) -> np.ndarray:
+    """Convert NED -> room with the horizontal / vertical NaN (uncontrolled) parts kept NaN, not spread."""
+    horizontal_nan = bool(np.isnan(v_ned[:2]).any())
+    vertical_nan = bool(np.isnan(v_ned[2]))
+    out = np.array(convert(np.nan_to_num(v_ned, nan=0.0)), dtype=float)
+    if horizontal_nan:
+        out[:2] = np.nan
+    if vertical_nan:
+        out[2] = np.nan
+    return out
 
 
 def _vec(a: Any) -> Vec3:

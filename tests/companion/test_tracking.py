@@ -186,3 +186,59 @@ def test_a_real_sideways_push_during_the_stop_is_caught() -> None:
     faults = run_ramp(positions, velocities, stop_at=30)
     assert faults[:32] == [None] * 32
     assert faults[32] is TrackingFault.CROSS_TRACK
+
+
+# ---------------------------------------------------------------------------------------------- telemetry
+
+class _FakeLink:
+    """The few link members companion.telemetry.Telemetry reads."""
+
+    target_system = 1
+    target_component = 1
+    autopilot = 12
+
+    def __init__(self) -> None:
+        from types import SimpleNamespace
+
+        from companion.clock import ManualClock
+
+        self.clock = ManualClock(10.0)
+        self._stats = SimpleNamespace(connected=True, loss_pct=0.0, latency_s=None, heartbeat_age_s=0.1)
+        self.listeners: list = []
+
+    def add_listener(self, fn: object) -> None:
+        self.listeners.append(fn)
+
+    def stats(self) -> object:
+        return self._stats
+
+
+def _packed(msg: object) -> object:
+    from pymavlink.dialects.v20 import common as mavlink
+
+    msg.pack(mavlink.MAVLink(None, srcSystem=1, srcComponent=1))  # type: ignore[attr-defined]
+    return msg
+
+
+def test_telemetry_snapshot_has_the_autopilot_target_and_landed_state() -> None:
+    from pymavlink.dialects.v20 import common as mavlink
+
+    from companion.telemetry import Telemetry
+    from mission.frames import FrameAlignment
+
+    link = _FakeLink()
+    tel = Telemetry(link, FrameAlignment(origin_m=(1.0, 2.0, 0.0)))
+    assert tel.snapshot().target_position_m is None
+    nan = float("nan")
+    tel.on_message(_packed(mavlink.MAVLink_position_target_local_ned_message(
+        1000, mavlink.MAV_FRAME_LOCAL_NED, 0, 0.5, 3.0, -1.2, 0.0, 1.0, nan, 0, 0, 0, 0, 0)), 10.0)
+    tel.on_message(_packed(mavlink.MAVLink_extended_sys_state_message(0, mavlink.MAV_LANDED_STATE_IN_AIR)), 10.0)
+    snap = tel.snapshot()
+    assert snap.target_position_ned_m == pytest.approx((0.5, 3.0, -1.2))
+    # NED (north 0.5, east 3, down -1.2) -> room ENU (x east, y north, z up) + the origin
+    assert snap.target_position_m == pytest.approx((4.0, 2.5, 1.2))
+    assert snap.target_velocity_m_s is not None
+    assert snap.target_velocity_m_s[:2] == pytest.approx((1.0, 0.0))
+    assert math.isnan(snap.target_velocity_m_s[2])  # not controlled: stays NaN
+    assert snap.age_s("POSITION_TARGET_LOCAL_NED") == pytest.approx(0.0)
+    assert snap.landed_state == "IN_AIR" and snap.in_air
