@@ -22,6 +22,7 @@ from .endpoint import Endpoint, Ports, UdpEndpoint
 from .faults import FaultPlan, FaultSpecError, displaced_map
 from .modes import DIALECTS
 from .signing import SigningKeyError, load_key, signing_timestamp_now
+from .types import VehicleModel
 
 PROG = "sitl-sim"
 
@@ -83,6 +84,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="simulated seconds until the position estimate is valid (default 2)")
     p.add_argument("--duration", type=_nonneg, default=None, metavar="S",
                    help="exit after S simulated seconds (default: run until SIGINT/SIGTERM)")
+    p.add_argument("--realism", choices=["off", "px4-sih"], default="off",
+                   help="px4-sih: respond and estimate like PX4 SIH (setpoint lag, takeoff overshoot, a "
+                   "drifting estimate seeded from --seed; see docs/px4-sih.md). Default off")
     p.add_argument("--log-level", default="warning", choices=["debug", "info", "warning", "error"])
     return p
 
@@ -111,8 +115,12 @@ def _main(argv: list[str] | None) -> int:
 
     rng = np.random.default_rng(args.seed)
     true_map = displaced_map(room_map, *plan.map_offset_m())
-    vehicle = QuadrotorVehicle(room_map=true_map, start_position_m=(dock[0], dock[1], 0.0),
-                               rng=np.random.default_rng(args.seed + 1))
+    vehicle: VehicleModel = QuadrotorVehicle(room_map=true_map, start_position_m=(dock[0], dock[1], 0.0),
+                                             rng=np.random.default_rng(args.seed + 1))
+    if args.realism != "off":
+        from .estimator import REALISMS, RealisticVehicle
+
+        vehicle = RealisticVehicle(vehicle, REALISMS[args.realism], np.random.default_rng(args.seed + 2))
     commander = Commander(vehicle, CommanderConfig(dialect=DIALECTS[args.dialect],
                                                    estimator_init_s=args.estimator_delay))
     endpoint = Endpoint(commander, plan, rng, key, signing_timestamp_now() if key else 0,
