@@ -25,6 +25,7 @@ from .faults import FaultPlan, FaultSpecError, displaced_map
 from .modes import DIALECTS
 from .sensors import options as sensing
 from .signing import SigningKeyError, load_key, signing_timestamp_now
+from .types import VehicleModel
 from .world import with_extras
 
 PROG = "sitl-sim"
@@ -118,6 +119,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="simulated seconds until the position estimate is valid (default 2)")
     p.add_argument("--duration", type=_nonneg, default=None, metavar="S",
                    help="exit after S simulated seconds (default: run until SIGINT/SIGTERM)")
+    p.add_argument("--realism", choices=["off", "px4-sih"], default="off",
+                   help="px4-sih: respond and estimate like PX4 SIH (setpoint lag, takeoff overshoot, a "
+                   "drifting estimate seeded from --seed; see docs/px4-sih.md). Default off")
     p.add_argument("--log-level", default="warning", choices=["debug", "info", "warning", "error"])
     sensing.add_arguments(p)
     return p
@@ -154,12 +158,17 @@ def _main(argv: list[str] | None) -> int:
 
     rng = np.random.default_rng(args.seed)
     true_map = with_extras(displaced_map(room_map, *plan.map_offset_m()), world)
-    vehicle = QuadrotorVehicle(params=QuadrotorParams.from_vehicle(vehicle_model, args.battery),
+    physics = QuadrotorVehicle(params=QuadrotorParams.from_vehicle(vehicle_model, args.battery),
                                room_map=true_map, start_position_m=(dock[0], dock[1], 0.0),
                                rng=np.random.default_rng(args.seed + 1))
+    vehicle: VehicleModel = physics
+    if args.realism != "off":
+        from .estimator import REALISMS, RealisticVehicle
+
+        vehicle = RealisticVehicle(physics, REALISMS[args.realism], np.random.default_rng(args.seed + 3))
     commander = Commander(vehicle, CommanderConfig(dialect=DIALECTS[args.dialect],
                                                    estimator_init_s=args.estimator_delay, system_id=system_id))
-    suite = sensing.build_suite(args, world, true_map, vehicle, np.random.default_rng(args.seed + 2))
+    suite = sensing.build_suite(args, world, true_map, physics, np.random.default_rng(args.seed + 2))  # the truth
     endpoint = Endpoint(commander, plan, rng, key, signing_timestamp_now() if key else 0,
                         fault_control=args.fault_control, sensing=suite)
     ports = Ports.for_instance(args.instance, args.gcs_port)
