@@ -9,6 +9,7 @@ per reason and phase, not at every tick while it lasts). Pure apart from the eve
 from __future__ import annotations
 
 import enum
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -112,15 +113,19 @@ class FailsafeSupervisor:
         self.tripped = []
         self._last = None
 
-    def context(self, exp: Expectation, now_s: float) -> fs.Context:
+    def context(self, exp: Expectation, now_s: float, position_age_s: float = 0.0) -> fs.Context:
+        """The failsafe context at ``now_s``. On a leg the reference is taken at the time the position was
+        measured (``position_age_s`` ago), so a late position is compared with where the vehicle was told
+        to be then, not with a reference that has moved on (which once predicted a breach from a position
+        0.6 s old during a link cut); the look-ahead grows by the same age."""
         sp = exp.setpoint if exp.streaming else None
         sp_pos = None if sp is None else sp.position_m
         sp_vel = None if sp is None else sp.velocity_m_s
         ref_ahead = ref_times = None
         safety = self.cfg.safety
         if exp.phase is Phase.LEG and isinstance(exp.source, TrajectorySource) and exp.streaming:
-            ref_times = np.linspace(0.0, safety.lookahead_s, 11)
-            ref_ahead, ref_vel = exp.source.reference_many(now_s + ref_times)
+            ref_times = np.linspace(0.0, safety.lookahead_s + position_age_s, 11)
+            ref_ahead, ref_vel = exp.source.reference_many(now_s - position_age_s + ref_times)
             sp_pos = _vec3(ref_ahead[0])
             sp_vel = _vec3(ref_vel[0])
         return fs.Context(
@@ -148,7 +153,8 @@ class FailsafeSupervisor:
     def check(self, snap: Snapshot, exp: Expectation, now_s: float, *, log: bool = True) -> Verdict | None:
         """Run the chain; None when all is well, else the verdict (logged once per reason and phase,
         unless ``log`` is False: the operator hold reports only what ends it)."""
-        ctx = self.context(exp, now_s)
+        age_s = snap.age_s("LOCAL_POSITION_NED")  # beyond the telemetry timeout the stale check acts first
+        ctx = self.context(exp, now_s, min(age_s, self.cfg.safety.telemetry_timeout_s) if math.isfinite(age_s) else 0.0)
         reason = fs.check(snap, ctx)
         if reason is None:
             return None
