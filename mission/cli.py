@@ -1,4 +1,4 @@
-"""``mission``: plan, benchmark and plot paths (SPEC section 6 command-line contract).
+"""``mission``: plan, benchmark and plot paths (design section 6 (docs/design.md) command-line contract).
 
 Exit status: 0 a feasible path, 1 no feasible path (the JSON is still written), 2 bad input.
 Errors are one line on stderr, never a traceback.

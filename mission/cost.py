@@ -1,4 +1,4 @@
-"""The path cost of SPEC section 6, evaluated for a whole population at once.
+"""The path cost of design section 6 (docs/design.md), evaluated for a whole population at once.
 
 Decision vector: K intermediate waypoints flattened to ``(3K,)`` (x1, y1, z1, x2, ...). Path: the natural
 cubic spline through start, the waypoints and goal (chord-length parameter). Cost:

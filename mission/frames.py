@@ -1,4 +1,4 @@
-"""The one place where room-frame ENU and MAVLink LOCAL_NED meet (SPEC section 3).
+"""The one place where room-frame ENU and MAVLink LOCAL_NED meet (design section 3 (docs/design.md)).
 
 Room frame: x east, y north, z up, origin at a floor corner. LOCAL_NED: north, east, down, relative to
 the flight controller's local origin. A :class:`FrameAlignment` says where that origin sits in the room

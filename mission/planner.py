@@ -103,7 +103,7 @@ class PlanResult:
         return self.trajectory.duration_s if self.trajectory is not None else 0.0
 
     def to_json_dict(self) -> dict[str, object]:
-        """The ``mission plan --json`` object (SPEC section 6)."""
+        """The ``mission plan --json`` object (design section 6 (docs/design.md))."""
         return {
             "map": self.map_name,
             "algorithm": self.algorithm,

@@ -1,4 +1,4 @@
-"""The room map (SPEC section 4): YAML parsed and validated once into frozen dataclasses.
+"""The room map (design section 4 (docs/design.md)): YAML parsed and validated once into frozen dataclasses.
 
 Every rule violation raises :class:`MapError` whose text is one line naming the file, the key path and
 the offending value. Nothing else escapes :func:`load_map` for a bad file.

@@ -1,4 +1,4 @@
-"""Safety geometry of SPEC section 5: how far the vehicle centre keeps from everything."""
+"""Safety geometry of design section 5 (docs/design.md): how far the vehicle centre keeps from everything."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""``sitl-sim``: the simulated PX4/ArduPilot flight controller on UDP (SPEC section 7).
+"""``sitl-sim``: the simulated PX4/ArduPilot flight controller on UDP (design section 7 (docs/design.md)).
 
 Bad arguments, a bad map or a bad signing key: one line on stderr, exit 2. Ready: one line on stderr
 ("sitl-sim: ready, ...") once both links are bound. SIGINT/SIGTERM: clean exit 0.

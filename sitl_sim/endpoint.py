@@ -12,7 +12,6 @@ to whoever last wrote a valid message to it.
 
 from __future__ import annotations
 
-import dataclasses
 import heapq
 import logging
 import math
@@ -20,7 +19,7 @@ import selectors
 import signal
 import socket
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -177,7 +176,7 @@ class Endpoint:
             self.fault_texts_rejected += 1
             self.commander.announce(SEV_WARNING, f"fault rejected: {str(exc)[:35]}")
             return
-        shifted = dataclasses.replace(fault, start_s=fault.start_s + self.now_s)
+        shifted = replace(fault, start_s=fault.start_s + self.now_s)
         self.faults = FaultPlan(self.faults.faults + (shifted,))
         self._physical_faults = any(f.kind in ("wind", "gust", "sag", "motor") for f in self.faults.faults)
 

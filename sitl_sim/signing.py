@@ -1,4 +1,4 @@
-"""MAVLink 2 signing for the SITL's links (SPEC section 7), on top of pymavlink's signing support.
+"""MAVLink 2 signing for the SITL's links (design section 7 (docs/design.md)), on top of pymavlink's signing support.
 
 The key file holds the 32-byte secret as 64 hex characters on one line and must not be readable by group
 or others (mode 0600). With a key every outgoing message is signed, and incoming messages must carry a

@@ -1,6 +1,6 @@
 """ArduPilot Copter adapter: GUIDED for flying, BRAKE to hold, LAND to land, NAV_TAKEOFF in GUIDED.
 
-Observed on ArduPilot SITL (REFERENCE): it streams only what a link asks for (REQUEST_DATA_STREAM or
+Observed on ArduPilot SITL: it streams only what a link asks for (REQUEST_DATA_STREAM or
 SET_MESSAGE_INTERVAL to component 1); LOCAL_POSITION_NED appears once the EKF has a position (about 40 s
 after boot); it accepts ARM before that but NAV_TAKEOFF then fails and it disarms: wait for the local
 position first and retry arm + takeoff within a deadline. Velocity/acceleration targets time out after

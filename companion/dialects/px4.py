@@ -1,6 +1,6 @@
 """PX4 adapter: OFFBOARD for flying, AUTO.LOITER as the neutral/hold mode, AUTO.LAND to land.
 
-Observed on real PX4 (REFERENCE): the setpoint stream must run about 1 s before switching to OFFBOARD
+Observed on real PX4 (docs/px4-sih.md): the setpoint stream must run about 1 s before switching to OFFBOARD
 (else TEMPORARILY_REJECTED); after a disarm PX4 may drop back into OFFBOARD and refuse the next arm, so
 arm in AUTO.LOITER and switch to OFFBOARD once armed. Mode numbers come from :mod:`companion.dialects.modes`
 (pymavlink's tables).

@@ -6,7 +6,7 @@ then with probability PAR (0.3) shifts it by ``bw * U(-1, 1)``; otherwise (proba
 the variable uniformly in the box. The bandwidth ``bw`` starts at ``bw_start`` (5 %) of each variable's
 range and decays exponentially to ``bw_end`` (0.01 %) over the run (Mahdavi et al. 2007's damping).
 
-What "one HS iteration" means here (the project's reading, see REFERENCE.md): **one iteration improvises a
+What "one HS iteration" means here (the project's reading): **one iteration improvises a
 batch of HMS new harmonies** (mealpy's OriginalHS reading: pop_size harmonies per epoch), evaluated in one
 objective call; memory and batch are merged and the best HMS are kept, which generalises Geem's "the new
 harmony replaces the worst if better" (exactly Geem's rule when ``batch = 1``). So the seed's "population
