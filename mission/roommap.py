@@ -244,19 +244,20 @@ def parse_map(data: Any, source: str = "<memory>", profile: SafetyProfile = NORM
     return room_map
 
 
-def load_map(path: str | Path, profile: SafetyProfile = NORMAL) -> RoomMap:
-    """Read and validate a room map file. Raises :class:`MapError` with one clear line."""
+def read_yaml_file(path: str | Path, what: str = "map", max_bytes: int = _MAX_FILE_BYTES) -> Any:
+    """The YAML document of a ``what`` file (a map, a world, ...). Raises :class:`MapError` with one clear
+    line for a missing, unreadable, oversized, binary, non-UTF-8, malformed or empty file."""
     source = str(path)
     try:
         raw = Path(path).read_bytes()
     except FileNotFoundError:
         raise MapError(source, "", "no such file", has_value=False) from None
     except IsADirectoryError:
-        raise MapError(source, "", "is a directory, not a map file", has_value=False) from None
+        raise MapError(source, "", f"is a directory, not a {what} file", has_value=False) from None
     except OSError as exc:
         raise MapError(source, "", f"cannot read: {exc.strerror}", has_value=False) from None
-    if len(raw) > _MAX_FILE_BYTES:
-        raise MapError(source, "", f"is {len(raw)} bytes; a map is at most {_MAX_FILE_BYTES}",
+    if len(raw) > max_bytes:
+        raise MapError(source, "", f"is {len(raw)} bytes; a {what} is at most {max_bytes}",
                        has_value=False)
     if b"\x00" in raw:
         raise MapError(source, "", "is a binary file, not YAML text", has_value=False)
@@ -274,4 +275,9 @@ def load_map(path: str | Path, profile: SafetyProfile = NORMAL) -> RoomMap:
         raise MapError(source, "", f"YAML error: {str(exc).splitlines()[0]}", has_value=False) from None
     if data is None:
         raise MapError(source, "", "is empty", has_value=False)
-    return parse_map(data, source, profile)
+    return data
+
+
+def load_map(path: str | Path, profile: SafetyProfile = NORMAL) -> RoomMap:
+    """Read and validate a room map file. Raises :class:`MapError` with one clear line."""
+    return parse_map(read_yaml_file(path, "map"), str(path), profile)

@@ -30,11 +30,9 @@ from enum import Enum
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from mission.errors import MapError
 from mission.geometry import Box, Obstacle
-from mission.roommap import RoomMap, parse_map
+from mission.roommap import RoomMap, parse_map, read_yaml_file
 
 _TOP_KEYS = {"name", "description", "map", "obstacles", "actors"}
 _ACTOR_KEYS = {"kind", "radius", "height", "path", "speed_m_s", "start_s", "pauses", "loop"}
@@ -261,26 +259,4 @@ def parse_world(data: Any, room_map: RoomMap, source: str = "<memory>") -> World
 
 def load_world(path: str | Path, room_map: RoomMap) -> World:
     """Read and validate a world file for ``room_map``. Raises MapError with one clear line."""
-    source = str(path)
-    try:
-        raw = Path(path).read_bytes()
-    except FileNotFoundError:
-        raise MapError(source, "", "no such file", has_value=False) from None
-    except IsADirectoryError:
-        raise MapError(source, "", "is a directory, not a world file", has_value=False) from None
-    except OSError as exc:
-        raise MapError(source, "", f"cannot read: {exc.strerror}", has_value=False) from None
-    if len(raw) > _MAX_FILE_BYTES:
-        raise MapError(source, "", f"is {len(raw)} bytes; a world is at most {_MAX_FILE_BYTES}",
-                       has_value=False)
-    try:
-        data = yaml.safe_load(raw.decode("utf-8"))
-    except UnicodeDecodeError as exc:
-        raise MapError(source, "", f"is not UTF-8 text (byte {exc.start})", has_value=False) from None
-    except yaml.MarkedYAMLError as exc:
-        mark = exc.problem_mark
-        where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark is not None else ""
-        raise MapError(source, "", f"YAML syntax error at {where}{exc.problem}", has_value=False) from None
-    except yaml.YAMLError as exc:
-        raise MapError(source, "", f"YAML error: {str(exc).splitlines()[0]}", has_value=False) from None
-    return parse_world(data, room_map, source)
+    return parse_world(read_yaml_file(path, "world", _MAX_FILE_BYTES), room_map, str(path))
