@@ -120,3 +120,21 @@ class UdpClient:
 
 def near(m: Any, n: float, e: float, d: float, tol_m: float) -> bool:
     return math.dist((m.x, m.y, m.z), (n, e, d)) < tol_m
+
+
+NAN = math.nan
+LOITER = 50593792  # PX4 AUTO.LOITER custom_mode
+
+
+def armable(m: Any) -> bool:
+    return bool(m.onboard_control_sensors_health & 0x10000000)
+
+
+def take_off(c: UdpClient, alt: float = 1.0) -> None:
+    """A PX4 SITL on ``c``: wait until armable, arm, MAV_CMD_NAV_TAKEOFF to ``alt`` m, holding in AUTO.LOITER."""
+    c.wait("HEARTBEAT", lambda m: m.autopilot == 12, 20, "PX4 heartbeat")
+    c.wait("SYS_STATUS", armable, 30, "armable")
+    assert c.command(400, 1) == 0
+    assert c.command(22, 0, 0, 0, NAN, NAN, NAN, alt) == 0
+    c.wait("LOCAL_POSITION_NED", lambda m: m.z < -(alt - 0.1), 30, "takeoff altitude")
+    c.wait("HEARTBEAT", lambda m: m.custom_mode == LOITER and m.base_mode & 128, 20, "AUTO.LOITER, armed")

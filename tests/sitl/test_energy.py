@@ -19,7 +19,7 @@ from companion.energy_meter import EnergyMeter
 from companion.telemetry import LANDED_STATES, Snapshot
 from mission.frames import FrameAlignment
 from mission.vehicle import default_vehicle
-from tests.helpers.mavclient import UdpClient, near
+from tests.helpers.mavclient import UdpClient, near, take_off
 
 pytestmark = pytest.mark.sitl
 ROOM = Path(__file__).parent / "rooms" / "open.yaml"
@@ -40,11 +40,12 @@ class Recorder:
         self._volts: float | None = None
         self._amps: float | None = None
         self._frames = FrameAlignment()
+        self._client = client
         client.conn.message_hooks.append(self._hook)
 
     def _hook(self, _conn: Any, m: Any) -> None:
         kind = m.get_type()
-        if m.get_srcSystem() != 1:
+        if m.get_srcSystem() != self._client.sysid:  # the vehicle (system id N+1 for instance N)
             return
         if kind == "HEARTBEAT" and m.get_srcComponent() == 1:
             self._armed = bool(m.base_mode & 128)
@@ -62,19 +63,6 @@ class Recorder:
                 position_m=(float(pos[0]), float(pos[1]), float(pos[2])),
                 velocity_m_s=(float(vel[0]), float(vel[1]), float(vel[2])),
                 battery_v=self._volts, battery_current_a=self._amps, battery_energy_used_j=self._energy_j))
-
-
-def armable(m: Any) -> bool:
-    return bool(m.onboard_control_sensors_health & 0x10000000)
-
-
-def take_off(c: UdpClient, alt: float = 1.0) -> None:
-    c.wait("HEARTBEAT", lambda m: m.autopilot == 12, 20, "PX4 heartbeat")
-    c.wait("SYS_STATUS", armable, 30, "armable")
-    assert c.command(400, 1) == 0
-    assert c.command(22, 0, 0, 0, NAN, NAN, NAN, alt) == 0
-    c.wait("LOCAL_POSITION_NED", lambda m: m.z < -(alt - 0.1), 30, "takeoff altitude")
-    c.wait("HEARTBEAT", lambda m: m.custom_mode == LOITER and m.base_mode & 128, 20, "AUTO.LOITER, armed")
 
 
 def test_energy_meter_on_a_flown_mission_agrees_with_the_sitl_battery(sitl: Callable[..., Any]) -> None:

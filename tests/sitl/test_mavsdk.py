@@ -14,6 +14,7 @@ from __future__ import annotations
 import asyncio
 import math
 from collections.abc import AsyncIterator, Callable
+from contextlib import asynccontextmanager
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -57,16 +58,23 @@ def dist(pv: Any, n: float, e: float, d: float) -> float:
     return math.sqrt((p.north_m - n) ** 2 + (p.east_m - e) ** 2 + (p.down_m - d) ** 2)
 
 
-async def fly(port: int) -> None:
+@asynccontextmanager
+async def ready_autopilot(port: int) -> AsyncIterator[tuple[Any, TelemetryAsync, ActionAsync, OffboardAsync]]:
+    """MAVSDK as a ground station on ``port``: the first autopilot, once its local position is ok and it
+    is armable (PX4's test bar: connected within 25 s, healthy within 30 s)."""
     config = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
     async with Mavsdk(config) as sdk:
         await sdk.add_any_connection(f"udpin://127.0.0.1:{port}")
         system = await sdk.first_autopilot(25.0)
         assert system is not None, "no autopilot within 25 s"
         tel, action, offboard = TelemetryAsync(system), ActionAsync(system), OffboardAsync(system)
-
         await first_match(tel.subscribe_health(), lambda h: h.is_local_position_ok and h.is_armable, 30,
                           "local position ok and armable")
+        yield system, tel, action, offboard
+
+
+async def fly(port: int) -> None:
+    async with ready_autopilot(port) as (system, tel, action, offboard):
         start = await first_match(tel.subscribe_position_velocity_ned(), lambda pv: True, 10, "position")
         n0, e0 = start.position.north_m, start.position.east_m
         assert (n0, e0) == pytest.approx((2.0, 2.0), abs=0.05)  # under the dock, local NED = room
@@ -148,14 +156,7 @@ def test_mavsdk_conformance_flight(sitl: Callable[..., Any]) -> None:
 
 async def offboard_example(port: int) -> None:
     """MAVSDK's offboard_position_ned example, in our room (local NED = room frame, the dock at 2, 2)."""
-    config = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
-    async with Mavsdk(config) as sdk:
-        await sdk.add_any_connection(f"udpin://127.0.0.1:{port}")
-        system = await sdk.first_autopilot(25.0)
-        assert system is not None, "no autopilot within 25 s"
-        tel, action, offboard = TelemetryAsync(system), ActionAsync(system), OffboardAsync(system)
-        await first_match(tel.subscribe_health(), lambda h: h.is_local_position_ok and h.is_armable, 30,
-                          "local position ok and armable")
+    async with ready_autopilot(port) as (system, tel, action, offboard):
 
         await action.arm()
         await offboard.set_position_ned(PositionNedYaw(0.0, 0.0, 0.0, 0.0))  # the example's first setpoint

@@ -10,25 +10,12 @@ from typing import Any
 
 import pytest
 
-from tests.helpers.mavclient import UdpClient, near
+from tests.helpers.mavclient import UdpClient, near, take_off
 
 pytestmark = pytest.mark.sitl
 ROOM = Path(__file__).parent / "rooms" / "open.yaml"
 NAN = math.nan
 OFFBOARD, LOITER, LAND = 393216, 50593792, 100925440
-
-
-def armable(m: Any) -> bool:
-    return bool(m.onboard_control_sensors_health & 0x10000000)
-
-
-def take_off(c: UdpClient, alt: float = 1.0) -> None:
-    c.wait("HEARTBEAT", lambda m: m.autopilot == 12, 20, "PX4 heartbeat")
-    c.wait("SYS_STATUS", armable, 30, "armable")
-    assert c.command(400, 1) == 0
-    assert c.command(22, 0, 0, 0, NAN, NAN, NAN, alt) == 0
-    c.wait("LOCAL_POSITION_NED", lambda m: m.z < -(alt - 0.1), 30, "takeoff altitude")
-    c.wait("HEARTBEAT", lambda m: m.custom_mode == LOITER and m.base_mode & 128, 20, "AUTO.LOITER, armed")
 
 
 def start_offboard(c: UdpClient) -> Any:
