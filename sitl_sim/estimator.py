@@ -8,7 +8,7 @@ model, as a wrapper (:class:`RealisticVehicle`) with two parts:
 - response: each finite setpoint position component passes through a second-order filter (natural
   frequency ``*_natural_hz``, damping ``*_damping``, horizontal and vertical apart; the setpoint velocity
   and acceleration feed it forward) before the controller sees it. Along a ramp of speed v it trails by
-  about ``2 * damping / (2 pi natural_hz) * v``; where the ramp stops, an underdamped filter overshoots.
+  about ``2 * damping * (1 - velocity_feedforward) / (2 pi natural_hz) * v``; where the ramp stops, an underdamped filter overshoots.
 - estimate: the reported position (and the one the controller holds, so the estimate, not the truth, sits
   on the setpoint) is the true one plus a drift, an Ornstein-Uhlenbeck process per axis (standard
   deviation ``drift_std_m``, correlation time ``drift_tau_s``) from an explicit numpy Generator.
@@ -49,8 +49,12 @@ class RealismParams:
 
 
 # The PX4 SIH behaviour this mode imitates; how the numbers were chosen is in docs/px4-sih.md.
-PX4_SIH = RealismParams(horizontal_natural_hz=0.25, horizontal_damping=0.50, vertical_natural_hz=0.25,
-                        vertical_damping=0.20, drift_std_m=(0.08, 0.08, 0.05), drift_tau_s=8.0)
+# Fitted to three fresh-start default-parameter PX4 SIH flights (02e73e3b6f): well-damped, velocity-fed
+# response (little takeoff overshoot, ~0.1 s steady ramp lag) and a fast-wandering estimate (0.2 m, 2 s)
+# that the controller cannot hold on the setpoint: most of PX4's hover wander and ramp error.
+PX4_SIH = RealismParams(horizontal_natural_hz=0.40, horizontal_damping=0.70, vertical_natural_hz=0.20,
+                        vertical_damping=1.00, drift_std_m=(0.20, 0.20, 0.05), drift_tau_s=2.0,
+                        velocity_feedforward=0.8)
 REALISMS: dict[str, RealismParams] = {"px4-sih": PX4_SIH}
 
 

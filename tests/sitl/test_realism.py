@@ -1,9 +1,14 @@
-"""The PX4 SIH realistic mode (sitl_sim.estimator) on the real vehicle model: it overshoots a takeoff and
-lags a 1 m/s ramp like PX4 SIH did, is reproducible for a seed, and is off by default.
+"""The PX4 SIH realistic mode (sitl_sim.estimator) on the real vehicle model: it wanders while hovering and
+trails a 1 m/s ramp like PX4 SIH did, barely overshoots the takeoff, is reproducible for a seed, and is off
+by default.
 
-Thresholds: the issue measured PX4 SIH overshooting the takeoff height by 0.3 m and trailing a 1 m/s
-ramp by 0.5-1 m; the mode must show at least 70 % of the low ends (0.2 m, 0.35 m) and at most 130 % of
-the high ends (0.4 m, 1.3 m). Our default vehicle stays below both floors.
+Thresholds from three fresh-start, default-parameter PX4 SIH flights (02e73e3b6f, bench/autopilot_response.py
+--hover 5, bench/results/autopilot-response/px4-sih-default-r1..r3.json): medians hover wander 0.39 m, ramp
+lag max 0.48 m (runs 0.22-1.07 m), takeoff overshoot 0.00 m (largest 0.09 m). The mode's median over five
+seeds must lie within 30 % of the wander median, between 70 % of the lag median and the largest PX4 lag
+(this pure flight gives 0.70 m, +46 %: the drift adds to the ramp error; see docs/px4-sih.md), and overshoot
+at most 130 % of the largest PX4 overshoot (0.12 m). Our
+default vehicle stays far below the wander and lag floors, so the test fails when the mode is off.
 """
 
 from __future__ import annotations
@@ -18,19 +23,26 @@ from sitl_sim.physics.vehicle import QuadrotorVehicle
 from sitl_sim.types import Setpoint
 
 START = (3.0, 2.0, 0.0)
-FRAME_S = 0.004  # the endpoint's frame
+FRAME_S = 0.01
+SEEDS = range(5)
+PX4_WANDER_M = 0.387  # medians of px4-sih-default-r1..r3
+PX4_LAG_M = 0.479
+PX4_LAG_MAX_M = 1.071  # the largest of the three runs (r1)
+PX4_OVERSHOOT_MAX_M = 0.094
 
 
 def fly(realistic: bool, seed: int = 0) -> dict[str, float]:
-    """Take off 1 m at 0.5 m/s, hold, then 3 m east at 1 m/s; metrics on the reported (estimated) state."""
+    """The bench's flight: 1 m up at 0.5 m/s, 4 s to settle, 5 s hover, 3 m east at 1 m/s, 5 s hold.
+    Metrics on the reported (estimated) state, against the sent setpoint (m)."""
     vehicle = QuadrotorVehicle(start_position_m=START)
     v = RealisticVehicle(vehicle, PX4_SIH, np.random.default_rng(seed)) if realistic else vehicle
     v.arm()
-    top = (START[0], START[1], 1.0)
+    top = np.array((START[0], START[1], 1.0))
     end = (START[0] + 3.0, START[1], 1.0)
-    out = {"overshoot_m": 0.0, "lag_m": 0.0, "cross_m": 0.0}
+    out = {"overshoot_m": 0.0, "wander_m": 0.0, "lag_m": 0.0, "cross_m": 0.0}
     t = 0.0
-    for line, hold_s in ((LineTrajectory(START, top, 0.5, 1.0), 6.0), (LineTrajectory(top, end, 1.0, 1.0), 2.0)):
+    for takeoff, line, hold_s in ((True, LineTrajectory(START, tuple(top), 0.5, 1.0), 9.0),
+                                  (False, LineTrajectory(tuple(top), end, 1.0, 1.0), 5.0)):
         t0 = t
         while t - t0 < line.duration_s + hold_s:
             s = line.sample(t - t0)
@@ -40,8 +52,10 @@ def fly(realistic: bool, seed: int = 0) -> dict[str, float]:
             state = v.step(FRAME_S)
             t += FRAME_S
             p = state.position_m
-            if line.goal[0] == START[0]:  # takeoff
+            if takeoff:
                 out["overshoot_m"] = max(out["overshoot_m"], float(p[2]) - 1.0)
+                if t - t0 >= line.duration_s + 4.0:
+                    out["wander_m"] = max(out["wander_m"], float(np.linalg.norm(p - top)))
             else:
                 out["lag_m"] = max(out["lag_m"], float(s.position_m[0] - p[0]))
                 out["cross_m"] = max(out["cross_m"], abs(float(p[1] - START[1])))
@@ -49,27 +63,34 @@ def fly(realistic: bool, seed: int = 0) -> dict[str, float]:
     return out
 
 
+def median(flights: list[dict[str, float]]) -> dict[str, float]:
+    return {k: float(np.median([f[k] for f in flights])) for k in flights[0]}
+
+
 @pytest.fixture(scope="module")
-def realistic() -> dict[str, float]:
-    return fly(True, seed=3)
+def realistic() -> list[dict[str, float]]:
+    return [fly(True, seed=s) for s in SEEDS]
 
 
-def test_realistic_mode_overshoots_and_lags_like_px4_sih(realistic: dict[str, float]) -> None:
-    assert 0.2 <= realistic["overshoot_m"] <= 0.4
-    assert 0.35 <= realistic["lag_m"] <= 1.3
-    assert realistic["cross_m"] < 0.3  # lags along the line, does not wander off it
-    assert abs(realistic["final_x_m"] - (START[0] + 3.0)) < 0.3  # and gets there
+def test_realistic_mode_wanders_and_lags_like_px4_sih(realistic: list[dict[str, float]]) -> None:
+    m = median(realistic)
+    assert 0.7 * PX4_WANDER_M <= m["wander_m"] <= 1.3 * PX4_WANDER_M
+    assert 0.7 * PX4_LAG_M <= m["lag_m"] <= PX4_LAG_MAX_M
+    assert m["overshoot_m"] <= 1.3 * PX4_OVERSHOOT_MAX_M
+    assert m["cross_m"] < 0.6  # PX4 median cross-track 0.31 m: it wanders, it does not leave the line
+    assert abs(m["final_x_m"] - (START[0] + 3.0)) < 0.5  # and gets there
 
 
 def test_default_vehicle_tracks_tightly() -> None:
     d = fly(False)
     assert d["overshoot_m"] < 0.1
-    assert d["lag_m"] < 0.3  # 0.23 m measured (the acceleration phase), below the mode's 0.35 m floor
+    assert d["wander_m"] < 0.7 * PX4_WANDER_M / 4  # far below the mode's floor
+    assert d["lag_m"] < 0.7 * PX4_LAG_M  # 0.23 m (the acceleration phase), below the mode's floor
 
 
-def test_realistic_mode_is_reproducible_for_a_seed(realistic: dict[str, float]) -> None:
-    assert fly(True, seed=3) == realistic
-    assert fly(True, seed=4) != realistic  # the drift differs with the seed
+def test_realistic_mode_is_reproducible_for_a_seed(realistic: list[dict[str, float]]) -> None:
+    assert fly(True, seed=0) == realistic[0]
+    assert fly(True, seed=1) != realistic[0]  # the drift differs with the seed
 
 
 def test_realism_is_off_by_default() -> None:
