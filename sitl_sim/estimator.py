@@ -8,7 +8,8 @@ model, as a wrapper (:class:`RealisticVehicle`) with two parts:
 - response: each finite setpoint position component passes through a second-order filter (natural
   frequency ``*_natural_hz``, damping ``*_damping``, horizontal and vertical apart; the setpoint velocity
   and acceleration feed it forward) before the controller sees it. Along a ramp of speed v it trails by
-  about ``2 * damping * (1 - velocity_feedforward) / (2 pi natural_hz) * v``; where the ramp stops, an underdamped filter overshoots.
+  about ``2 * damping * (1 - velocity_feedforward) / (2 pi natural_hz) * v``; where the ramp stops, an
+  underdamped filter overshoots.
 - estimate: the reported position (and the one the controller holds, so the estimate, not the truth, sits
   on the setpoint) is the true one plus a drift, an Ornstein-Uhlenbeck process per axis (standard
   deviation ``drift_std_m``, correlation time ``drift_tau_s``) from an explicit numpy Generator.
