@@ -78,7 +78,7 @@ def test_mavproxy_ground_station_sees_mode_armed_and_position(sitl: Callable[...
         assert hb is not None, "MAVProxy did not forward an armed HEARTBEAT"
         assert lp is not None and abs(lp.x - 2.0) < 0.2 and abs(lp.y - 2.0) < 0.2
         assert api.command(21) == 0
-        wait_text(out_path, "Mode LAND", 20)
+        wait_text(out_path, "LAND>", 20)  # the prompt names the mode; its "Mode LAND" line is not always printed
         wait_text(out_path, "DISARMED", 40)
         tlog = state / "mav.tlog"
         assert tlog.exists() and tlog.stat().st_size > 0

@@ -52,7 +52,7 @@ def test_obstacle_distance_sees_a_box_ahead(sitl: Callable[..., Any], tmp_path: 
     c = UdpClient(h.api_port)
     try:
         m = c.wait("OBSTACLE_DISTANCE", timeout_s=20)
-        assert (m.get_srcSystem(), m.get_srcComponent()) == (1, 158)
+        assert (m.get_srcSystem(), m.get_srcComponent()) == (h.system_id, 158)  # the vehicle's system (N+1)
         assert len(m.distances) == 72 and m.frame == 12  # MAV_FRAME_BODY_FRD
         assert m.increment_f == pytest.approx(87.0 / 72.0) and m.angle_offset == pytest.approx(-43.5)
         assert (m.min_distance, m.max_distance) == (20, 800)
