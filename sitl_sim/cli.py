@@ -9,7 +9,6 @@ from __future__ import annotations
 import argparse
 import logging
 import sys
-from collections.abc import Callable
 from typing import NoReturn
 
 import numpy as np
@@ -19,6 +18,7 @@ from mission.roommap import load_map
 from mission.vehicle import DEFAULT_VEHICLE_FILE, load_vehicle
 
 from . import faults as faults_mod
+from .argtypes import int_in, number
 from .commander import Commander, CommanderConfig
 from .endpoint import Endpoint, Ports, UdpEndpoint
 from .faults import FaultPlan, FaultSpecError, displaced_map
@@ -37,57 +37,10 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(2)
 
 
-def _positive(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not 0 < value <= 1000:
-        raise argparse.ArgumentTypeError(f"must be in (0, 1000]: {text!r}")
-    return value
-
-
-def _instance(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if not 0 <= value <= 999:
-        raise argparse.ArgumentTypeError(f"must be 0..999: {text!r}")
-    return value
-
-
-def _int_in(low: int, high: int) -> Callable[[str], int]:
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-        if not low <= value <= high:
-            raise argparse.ArgumentTypeError(f"must be {low}..{high}: {text!r}")
-        return value
-
-    return parse
-
-
-def _nonneg(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not 0 <= value < 1e6:
-        raise argparse.ArgumentTypeError(f"must be >= 0: {text!r}")
-    return value
-
-
-def _fraction(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not 0 < value <= 1:
-        raise argparse.ArgumentTypeError(f"must be in (0, 1]: {text!r}")
-    return value
+_positive = number(lambda v: 0 < v <= 1000, "in (0, 1000]")
+_nonneg = number(lambda v: 0 <= v < 1e6, ">= 0")
+_fraction = number(lambda v: 0 < v <= 1, "in (0, 1]")
+_instance = int_in(0, 999)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -103,9 +56,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--battery", type=_fraction, default=1.0, metavar="FRACTION",
                    help="state of charge of the pack at start, 0..1 (default 1: full)")
     p.add_argument("--instance", type=_instance, default=0, help="port offset N as PX4 (default 0)")
-    p.add_argument("--sysid", type=_int_in(1, 255), default=None, metavar="ID",
+    p.add_argument("--sysid", type=int_in(1, 255), default=None, metavar="ID",
                    help="MAVLink system id (default N+1, as PX4 SITL)")
-    p.add_argument("--gcs-port", type=_int_in(1, 65535), default=None, metavar="PORT",
+    p.add_argument("--gcs-port", type=int_in(1, 65535), default=None, metavar="PORT",
                    help="send the ground-station link here instead of 14550 (tests running side by side)")
     p.add_argument("--speedup", type=_positive, default=1.0, help="simulated seconds per wall second")
     p.add_argument("--dialect", choices=sorted(DIALECTS), default="px4")

@@ -14,6 +14,7 @@ import numpy as np
 
 from mission.roommap import RoomMap
 
+from ..argtypes import int_in, number_in
 from ..world import World, load_world
 from .model import MAV_COMP_ID_PERIPHERAL, ProximityConfig, RangefinderConfig
 from .suite import SensorSuite
@@ -22,26 +23,7 @@ SENSORS = ("auto", "depth", "lidar360", "none")
 RANGEFINDERS = ("auto", "down", "down+up", "none")
 
 
-def _number(low: float, high: float) -> Any:
-    def parse(text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-        if not low <= value <= high:
-            raise argparse.ArgumentTypeError(f"must be in [{low:g}, {high:g}]: {text!r}")
-        return value
-    return parse
-
-
-def _component(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if not 1 <= value <= 255:
-        raise argparse.ArgumentTypeError(f"must be 1..255: {text!r}")
-    return value
+_component = int_in(1, 255)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -52,13 +34,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                    "auto = depth with --world, else none")
     g.add_argument("--rangefinder", choices=RANGEFINDERS, default="auto",
                    help="DISTANCE_SENSOR down (and up); auto = down when a proximity sensor is on")
-    g.add_argument("--sensor-rate", type=_number(0.1, 100.0), metavar="HZ",
+    g.add_argument("--sensor-rate", type=number_in(0.1, 100.0), metavar="HZ",
                    help="proximity scans per simulated second (default 15 depth, 10 lidar360)")
-    g.add_argument("--sensor-latency", type=_number(0.0, 2.0), default=0.05, metavar="S",
+    g.add_argument("--sensor-latency", type=number_in(0.0, 2.0), default=0.05, metavar="S",
                    help="capture to delivery, simulated seconds (default 0.05)")
-    g.add_argument("--sensor-noise", type=_number(0.0, 10.0), default=0.02, metavar="STD",
+    g.add_argument("--sensor-noise", type=number_in(0.0, 10.0), default=0.02, metavar="STD",
                    help="Gaussian range noise std, m (default 0.02)")
-    g.add_argument("--sensor-dropout", type=_number(0.0, 1.0), default=0.01, metavar="P",
+    g.add_argument("--sensor-dropout", type=number_in(0.0, 1.0), default=0.01, metavar="P",
                    help="probability that a ray returns unknown (65535) (default 0.01)")
     g.add_argument("--sensor-compid", type=_component, default=MAV_COMP_ID_PERIPHERAL, metavar="ID",
                    help="MAVLink component id of the sensors (default 158, MAV_COMP_ID_PERIPHERAL)")
