@@ -125,7 +125,10 @@ class RoomMap:
 # Loading and validation
 
 
-class _Parser:
+class FieldParser:
+    """Typed fields of a YAML document, each failure one :class:`MapError` naming the file, key and value
+    (maps here; the SITL's world files reuse it)."""
+
     def __init__(self, source: str):
         self.source = source
 
@@ -202,7 +205,7 @@ class _Parser:
 
 def parse_map(data: Any, source: str = "<memory>", profile: SafetyProfile = NORMAL) -> RoomMap:
     """Validate already-loaded YAML data into a :class:`RoomMap` (raises :class:`MapError`)."""
-    p = _Parser(source)
+    p = FieldParser(source)
     top = p.mapping("", data, _TOP_KEYS, {"room"})
     name = p.text("name", top["name"]) if "name" in top else Path(source).stem
     description = p.text("description", top["description"]) if "description" in top else ""

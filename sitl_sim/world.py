@@ -30,9 +30,8 @@ from enum import Enum
 from pathlib import Path
 from typing import Any
 
-from mission.errors import MapError
 from mission.geometry import Box, Obstacle
-from mission.roommap import RoomMap, parse_map, read_yaml_file
+from mission.roommap import FieldParser, RoomMap, parse_map, read_yaml_file
 
 _TOP_KEYS = {"name", "description", "map", "obstacles", "actors"}
 _ACTOR_KEYS = {"kind", "radius", "height", "path", "speed_m_s", "start_s", "pauses", "loop"}
@@ -162,40 +161,14 @@ def with_extras(room_map: RoomMap, world: World) -> RoomMap:
 # validation
 
 
-class _Checker:
-    def __init__(self, source: str) -> None:
-        self.source = source
-
-    def fail(self, key: str, message: str, value: object = None, *, has_value: bool = True) -> MapError:
-        return MapError(self.source, key, message, value, has_value=has_value)
-
-    def mapping(self, key: str, value: Any, allowed: set[str], required: set[str]) -> dict[str, Any]:
-        if not isinstance(value, dict):
-            raise self.fail(key or "<top>", f"must be a mapping, not {type(value).__name__}", value)
-        for k in value:
-            if not isinstance(k, str) or k not in allowed:
-                where = f"{key}.{k}" if key else str(k)
-                raise self.fail(where, f"unknown key; expected one of {', '.join(sorted(allowed))}",
-                                has_value=False)
-        for k in sorted(required):
-            if k not in value:
-                raise self.fail(f"{key}.{k}" if key else k, "is required", has_value=False)
-        return value
+class _Checker(FieldParser):
+    """The map's field parser, plus lower bounds and the actor entries of a world file."""
 
     def number(self, key: str, value: Any, minimum: float | None = None, strict: bool = False) -> float:
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise self.fail(key, f"must be a number, not {type(value).__name__}", value)
-        number = float(value)
-        if not math.isfinite(number):
-            raise self.fail(key, "must be finite", value)
+        number = super().number(key, value)
         if minimum is not None and (number <= minimum if strict else number < minimum):
             raise self.fail(key, f"must be {'>' if strict else '>='} {minimum:g}", value)
         return number
-
-    def text(self, key: str, value: Any) -> str:
-        if not isinstance(value, str):
-            raise self.fail(key, f"must be a string, not {type(value).__name__}", value)
-        return value
 
     def actor(self, key: str, raw: Any, size_m: tuple[float, float, float]) -> Actor:
         d = self.mapping(key, raw, _ACTOR_KEYS, {"kind", "radius", "height", "path"})
