@@ -11,13 +11,14 @@ applied by the mission thread at its next tick.
 
 from __future__ import annotations
 
+import functools
 import logging
 import queue
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -45,6 +46,7 @@ from companion.step_preflight import align, check_before_arming, wait_armable
 from companion.supervisor import Liveness
 from mission.errors import MapError
 from mission.roommap import RoomMap
+from mission.vehicle import Vehicle
 
 from . import views
 
@@ -105,7 +107,8 @@ class Executor:
         self._energy = energy or (lambda: EnergyMeter(cfg.vehicle_model))  # the vehicle model, whole flight
         self._commands: queue.Queue[MissionCommand] = queue.Queue()
         self.parts = Parts(cfg, VehicleActions(link, telemetry, dialect, clock, self.stop), telemetry,
-                           self.streamer, self.maps, self.board, self._commands, events, clock, planner,
+                           self.streamer, self.maps, self.board, self._commands, events, clock,
+                           _with_vehicle(planner, cfg.vehicle_model),
                            self.stop, self.liveness)
         self.flight: Flight | None = None
         self._t0 = clock.now()
@@ -245,3 +248,10 @@ class Executor:
                          flown_length_m=summary.flown_length_m)
         self.board.set(state, f"{result.value}: {reason}")
         return Outcome(result, code, reason, summary)
+
+
+def _with_vehicle(planner: Planner, vehicle: Vehicle) -> Planner:
+    """The default planner with the configured vehicle model (vehicle.file) for its energy figures."""
+    if planner is plan_leg:
+        return cast(Planner, functools.partial(plan_leg, vehicle=vehicle))
+    return planner

@@ -16,6 +16,7 @@ from companion.config import PlannerSettings
 from companion.setpoints import LineTrajectory
 from mission.roommap import RoomMap
 from mission.safety import SafetyProfile
+from mission.vehicle import Vehicle
 
 Vec3 = tuple[float, float, float]
 
@@ -25,10 +26,11 @@ class PlanningError(Exception):
 
 
 def plan_leg(room_map: RoomMap, start_m: Vec3, goal_m: Vec3, settings: PlannerSettings, profile: SafetyProfile,
-             *, replan: bool = False) -> Any:
+             *, replan: bool = False, vehicle: Vehicle | None = None) -> Any:
     """Plan start -> goal with the configured algorithm; returns a feasible ``PlanResult``.
 
     In flight (``replan=True``) the smaller replanning budget is used so that it finishes within ~1 s.
+    ``vehicle``: the model for the plan's energy (the companion's vehicle.file; None: config/vehicle.yaml).
     Raises :class:`PlanningError` when the result is infeasible or the planner fails. The result
     satisfies :class:`companion.interfaces.Plan` (``PlanResult`` types its trajectory as optional, for
     infeasible results, which this function never returns).
@@ -45,6 +47,7 @@ def plan_leg(room_map: RoomMap, start_m: Vec3, goal_m: Vec3, settings: PlannerSe
         waypoints=settings.waypoints,
         profile=profile,
         seed=settings.seed,
+        vehicle=vehicle,
     )
     try:
         result = plan_path(room_map, start=np.asarray(start_m, dtype=float), goal=np.asarray(goal_m, dtype=float),

@@ -9,8 +9,10 @@ through different corridors (:mod:`mission.corridors`); the shortest corridor's 
 seeds most of the seeded part of the population, corridors at most 15 % longer seed the rest
 (:mod:`mission.seeding`). What is flown (``PlanResult.candidate``): the optimiser's best if it verifies
 ("optimiser"), else the shortest verified seed ("route-seed" or "route-smoothed"), else a route-smoothed
-spline along the corridors in order ("route-smoothed"); "none" if nothing verifies. With route seeding off
-(the seed paper's setup) there is no fallback.
+spline along the corridors in order ("route-smoothed"); "none" if nothing verifies. The chosen path is then
+shortened by :mod:`mission.polish` (an elastic band on its waypoints, verified again at 1 cm;
+``PlanResult.polish_rounds``, ``unpolished_length_m``). With route seeding off (the seed paper's setup)
+there is neither fallback nor polish.
 """
 
 from __future__ import annotations
@@ -24,16 +26,18 @@ import numpy as np
 from .broadphase import ClearanceField
 from .corridors import Corridor, find_corridors, spline_on_band
 from .cost import CostWeights, PathCost
-from .energy import VehicleModel, flight_energy_j
+from .energy import flight_energy_j
 from .errors import PlanningInputError
 from .geometry import FloatArray
 from .graph import free_route
 from .optim.registry import ALGORITHMS, make_optimizer
+from .polish import polish_path
 from .roommap import Point, RoomMap
 from .safety import NORMAL, SafetyProfile
 from .seeding import MAX_WAYPOINTS, SEED_WAYPOINTS, Seed, corridor_seeds, route_waypoint_candidates, seeded_population
 from .spline import resample_polyline
 from .trajectory import Trajectory, time_path
+from .vehicle import Vehicle
 from .verify import VerifyResult, dense_spline_points, verify_path
 
 Progress = Callable[[int, float], bool | None]
@@ -54,6 +58,8 @@ class PlannerConfig:
     seed_route: bool = True  # seed part of the harmony memory from a free-space route
     seeded_fraction: float = 0.2
     corridors: int = 3  # routes through different corridors the route search looks for (route seeding on)
+    vehicle: Vehicle | None = None  # the model for the plan's energy; None: config/vehicle.yaml
+    polish: bool = True  # shorten the verified path at the end (mission.polish; route seeding on only)
     weights: CostWeights = field(default_factory=CostWeights)
 
     def __post_init__(self) -> None:
@@ -97,6 +103,8 @@ class PlanResult:
     corridors_tried: int = 0
     optimiser_feasible: bool = False  # the optimiser's own best passed the dense check
     map_source: str = "<memory>"  # the map file the plan was made on (RoomMap.source)
+    polish_rounds: int = 0  # elastic-band rounds kept by mission.polish (0: flown as chosen)
+    unpolished_length_m: float = 0.0  # length of the chosen candidate before the polish
 
     @property
     def duration_s(self) -> float:
@@ -132,6 +140,8 @@ class PlanResult:
             "corridor": self.corridor,
             "corridors_tried": self.corridors_tried,
             "optimiser_feasible": self.optimiser_feasible,
+            "polish_rounds": self.polish_rounds,
+            "unpolished_length_m": round(self.unpolished_length_m, 4),
             **({"map_path": self.map_source} if self.map_source != "<memory>" else {}),
         }
 
@@ -205,8 +215,12 @@ def plan_path(room_map: RoomMap, start: Point | FloatArray, goal: Point | FloatA
                           reason=f"no feasible path found: {check.describe()}", candidate="none",
                           corridors_tried=len(corridors), optimiser_feasible=False, map_source=room_map.source)
     wp, points, check, candidate, corridor = chosen
+    unpolished_m, rounds = check.length_m, 0
+    if config.polish and config.seed_route:
+        polished = polish_path(room_map, start_m, goal_m, wp, profile, field_, weights, check)
+        wp, points, check, rounds = polished.waypoints_m, polished.points_m, polished.check, polished.rounds
     trajectory = time_path(points, profile.v_max_m_s, profile.a_max_m_s2, profile.tilt_max_deg)
-    energy = flight_energy_j(trajectory, VehicleModel())
+    energy = flight_energy_j(trajectory, config.vehicle)
     path_cost = PathCost(room_map, start_m, goal_m, len(wp), profile, weights, field_) if len(wp) != k else cost
     elapsed = clock() - t0
     return PlanResult(room_map.name, config.algorithm, config.seed, True, check.length_m,
@@ -214,7 +228,8 @@ def plan_path(room_map: RoomMap, start: Point | FloatArray, goal: Point | FloatA
                       result.evaluations, elapsed, list(result.history), check.min_clearance_m,
                       check.min_margin_m, trajectory, energy, start_m, goal_m, profile, bool(seeds),
                       candidate=candidate, corridor=corridor, corridors_tried=len(corridors),
-                      optimiser_feasible=optimiser_ok, map_source=room_map.source)
+                      optimiser_feasible=optimiser_ok, map_source=room_map.source, polish_rounds=rounds,
+                      unpolished_length_m=unpolished_m)
 
 
 def _fallback(room_map: RoomMap, field_: ClearanceField, start_m: FloatArray, goal_m: FloatArray,
