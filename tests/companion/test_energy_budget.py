@@ -10,11 +10,15 @@ from pathlib import Path
 import pytest
 import yaml
 
-from companion.config import ConfigError, parse_config
+from companion.config import ConfigError, PlannerSettings, parse_config
 from companion.energy_meter import EnergyMeter
+from companion.planning import plan_leg
 from companion.preflight import EnergyBudget, check_battery_budget, mission_budget
 from companion.telemetry import Snapshot
-from mission.vehicle import DEFAULT_VEHICLE_FILE, default_vehicle
+from mission.energy import flight_energy_j
+from mission.roommap import load_map
+from mission.safety import NORMAL
+from mission.vehicle import DEFAULT_VEHICLE_FILE, default_vehicle, parse_vehicle
 
 RAW = yaml.safe_load(DEFAULT_VEHICLE_FILE.read_text())
 V = default_vehicle()
@@ -189,3 +193,17 @@ def test_meter_bridges_a_telemetry_gap_at_the_power_before_it():
     assert m.energy_j - before == pytest.approx((7.0 - last_sample_s) * V.hover_power_w, rel=1e-6)
     with pytest.raises(ValueError):
         EnergyMeter(V, sample_s=0.0)
+
+
+def test_the_companion_plans_with_the_vehicle_of_its_vehicle_file() -> None:
+    raw = yaml.safe_load(DEFAULT_VEHICLE_FILE.read_text())
+    heavier = copy.deepcopy(raw)
+    heavier["airframe"]["mass_kg"] = 0.6
+    room = load_map(DEFAULT_VEHICLE_FILE.parent / "rooms" / "apartment.yaml")
+    settings = PlannerSettings(iterations=20, hs_iterations=5)
+    dock, chair = room.places["dock"], room.places["armchair"]
+    light = plan_leg(room, dock, chair, settings, NORMAL)
+    heavy = plan_leg(room, dock, chair, settings, NORMAL, vehicle=parse_vehicle(heavier))
+    assert light.length_m == pytest.approx(heavy.length_m)  # the same path ...
+    assert heavy.energy_j > 1.2 * light.energy_j  # ... costs what the configured vehicle needs
+    assert light.energy_j == pytest.approx(flight_energy_j(light.trajectory, default_vehicle()))

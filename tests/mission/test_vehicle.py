@@ -150,3 +150,4 @@ def test_climbing_costs_more_than_descending():
     assert up > down > 0.0
     assert up == pytest.approx(v.hover_power_w * 2.0, rel=0.03)
     assert vertical_energy_j(v, 0.0, 0.5) == 0.0
+
