@@ -20,13 +20,15 @@ import logging
 import signal
 import sys
 import threading
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 from types import ModuleType
 from typing import Any
 
 from companion import sdnotify
-from companion.clock import MonotonicClock
+from companion.autopilot_clock import AutopilotClock
+from companion.clock import Clock, MonotonicClock
 from companion.config import Config, ConfigError, load_config
 from companion.control import ControlError, ControlServer
 from companion.dialects import DialectError, detect_dialect, make_dialect
@@ -42,6 +44,7 @@ from mission.roommap import load_map
 
 log = logging.getLogger("companion")
 DEFAULT_CONFIG = "config/companion.yaml"
+AUTOPILOT_COMPONENT = 1  # MAV_COMP_ID_AUTOPILOT1: the clock follows only the flight controller's own time
 
 
 class UsageError(Exception):
@@ -59,6 +62,12 @@ def _parse_xyz(text: str, what: str) -> tuple[float, float, float]:
     return values  # type: ignore[return-value]
 
 
+CLOCKS = ("wall", "autopilot")
+CLOCK_HELP = ("time line of every rate, deadline and failsafe timer: wall (default; the only choice on a real "
+              "flight controller) or autopilot (the FC's time_boot_ms: a SITL at --speedup N; "
+              "docs/simulated-time.md)")
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="companion", description="Indoor assistant-drone companion daemon")
     p.add_argument("-v", "--verbose", action="store_true", help="debug logging")
@@ -72,9 +81,11 @@ def _parser() -> argparse.ArgumentParser:
     fly.add_argument("--origin", metavar="X,Y,Z", help="pin the room position of the FC's local origin")
     fly.add_argument("--summary", metavar="FILE")
     fly.add_argument("--console", action="store_true", help="draw the mission console while flying")
+    fly.add_argument("--clock", choices=CLOCKS, default="wall", help=CLOCK_HELP)
     run = sub.add_parser("run", help="the daemon: connect, serve the control socket, fly goto requests")
     run.add_argument("--config", default=DEFAULT_CONFIG)
     run.add_argument("--map", help="room map (default: mission.map in the config)")
+    run.add_argument("--clock", choices=CLOCKS, default="wall", help=CLOCK_HELP)
     con = sub.add_parser("console", help="attach the console to a running daemon", add_help=False)
     con.add_argument("rest", nargs=argparse.REMAINDER)
     rep = sub.add_parser("report", help="flight report of a log folder", add_help=False)
@@ -102,6 +113,16 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_BAD_INPUT
 
 
+def _autopilot_time(clock: AutopilotClock) -> Callable[[Any, float], None]:
+    """A link listener feeding the autopilot's own messages (component 1) to the autopilot clock."""
+
+    def observe(msg: Any, _now: float) -> None:
+        if msg.get_srcComponent() == AUTOPILOT_COMPONENT:
+            clock.observe_message(msg)
+
+    return observe
+
+
 def _optional_module(name: str) -> ModuleType | None:
     try:
         return importlib.import_module(name)
@@ -124,15 +145,19 @@ def _configure(args: argparse.Namespace) -> Config:
 class _Session:
     """A connected link + telemetry + dialect + executor + control socket (shared by fly and run)."""
 
-    def __init__(self, cfg: Config, map_path: str, origin: tuple[float, float, float] | None):
+    def __init__(self, cfg: Config, map_path: str, origin: tuple[float, float, float] | None,
+                 clock: str = "wall"):
         self.cfg = cfg
-        self.clock = MonotonicClock()
+        autopilot_clock = AutopilotClock() if clock == "autopilot" else None
+        self.clock: Clock = autopilot_clock or MonotonicClock()
         self.stop = threading.Event()
         self.room_map = load_map(map_path, cfg.safety.safety_profile)
         self.map_path = map_path
         key = load_signing_key(cfg.link.signing_key) if cfg.link.signing_key else None
         self.link: MavLink = connect(cfg.link.connect, clock=self.clock, signing_key=key,
                                      system_id=cfg.link.system_id, component_id=cfg.link.component_id)
+        if autopilot_clock is not None:
+            self.link.add_listener(_autopilot_time(autopilot_clock))
         self.events = EventLog(self.clock)
         self.telemetry = Telemetry(self.link)
         self.origin = origin
@@ -199,7 +224,7 @@ def _fly(args: argparse.Namespace) -> int:
     console = _optional_module("companion.console") if args.console else None
     if args.console and console is None:
         raise UsageError("--console: the companion.console module is not installed")
-    session = _Session(cfg, args.map, origin)
+    session = _Session(cfg, args.map, origin, args.clock)
     session.room_map.resolve(args.to)  # bad place -> one line, exit 2, before any connection
     _install_signals(session.stop)
     try:
@@ -265,7 +290,7 @@ def _run(args: argparse.Namespace) -> int:
     map_path = args.map or cfg.mission.map
     if not map_path:
         raise UsageError(f"{args.config}: mission.map: a room map is required for `companion run`")
-    session = _Session(cfg, map_path, None)
+    session = _Session(cfg, map_path, None, args.clock)
     _install_signals(session.stop)
     # systemd's watchdog runs from the start; connecting may wait up to connect_timeout_s for a heartbeat
     grace_s = cfg.link.connect_timeout_s + 15.0
