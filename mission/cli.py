@@ -95,6 +95,10 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("--map", dest="map_path",
                       help="map file (default: the plan's map_path, else <map>.yaml beside the plan or in "
                       "config/rooms)")
+    map_group = sub.add_parser("map", help="room map tools: import")
+    from .imports.cli import add_import_parser
+
+    add_import_parser(map_group.add_subparsers(dest="map_command", required=True, parser_class=_Parser))
     return parser
 
 
@@ -215,7 +219,8 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        handler = {"plan": _cmd_plan, "bench": _cmd_bench, "plot": _cmd_plot}[args.command]
+        handler = {"plan": _cmd_plan, "bench": _cmd_bench, "plot": _cmd_plot, "map": lambda a: a.map_handler(a)}[
+            args.command]
         return handler(args)
     except MissionError as exc:
         print(f"mission: error: {exc}", file=sys.stderr)

@@ -22,7 +22,7 @@ from .safety import NORMAL, SafetyProfile
 
 Point = tuple[float, float, float]
 
-_TOP_KEYS = {"name", "description", "room", "start", "goal", "places", "obstacles"}
+_TOP_KEYS = {"name", "description", "room", "start", "goal", "places", "obstacles", "imported_from"}
 _ROOM_KEYS = {"size"}
 _CYLINDER_KEYS = {"shape", "name", "center", "radius", "height", "base"}
 _BOX_KEYS = {"shape", "name", "center", "size", "height", "base", "yaw_deg"}
