@@ -77,7 +77,8 @@ def rasterise(boxes: list[TrueBox], size_x: float, size_y: float, res: float) ->
 
 def write_grid(folder: Path, occupied: np.ndarray, res: float, origin: tuple[float, float, float] = (0, 0, 0),
                unknown: np.ndarray | None = None, name: str = "map", extra_yaml: str = "") -> Path:
-    """A map_saver-style trinary PGM + YAML; returns the YAML's path."""
+    """A map_saver-style trinary PGM + YAML (ROS map_saver's thresholds 0.65 / 0.196, under which its unknown
+    pixel 205, occupancy 0.19608, is neither free nor occupied); returns the YAML's path."""
     pixels = np.full(occupied.shape, FREE_PIXEL, dtype=np.uint8)
     if unknown is not None:
         pixels[unknown] = UNKNOWN_PIXEL
@@ -86,7 +87,7 @@ def write_grid(folder: Path, occupied: np.ndarray, res: float, origin: tuple[flo
     Image.fromarray(np.flipud(pixels), mode="L").save(folder / f"{name}.pgm")
     yaml_path = folder / f"{name}.yaml"
     yaml_path.write_text(f"image: {name}.pgm\nmode: trinary\nresolution: {res}\norigin: {list(origin)}\n"
-                         f"negate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.25\n{extra_yaml}")
+                         f"negate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n{extra_yaml}")  # 205 reads as unknown
     return yaml_path
 
 
