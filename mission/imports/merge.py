@@ -10,6 +10,7 @@ reduction over a slice, so the cost is about (rectangles x their extent), not (c
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -31,7 +32,7 @@ class CellRect:
         return self.rows * self.cols
 
 
-def _run(line: BoolArray) -> int:
+def _run(line: Any) -> int:
     """Length of the leading run of True in ``line``."""
     if line.all():
         return int(line.size)

@@ -8,7 +8,8 @@
    column's points are split into segments at vertical gaps over ``gap_m``; segments with fewer than
    ``min_points`` points are dropped. A segment becomes the extent ``[lowest, highest]`` rounded outwards
    to ``z_step_m``; it reaches down to the floor unless the scan saw the floor in that column (the free
-   space under a table), and up to the ceiling unless it saw the ceiling there (above a lamp, nothing).
+   space under a table), and up to the ceiling unless it saw the ceiling there (above a lamp that
+   hangs from it, nothing); a gap under ``gap_m`` to the floor or ceiling is closed (the drone cannot use it).
 4. Columns with the same extent are merged into boxes (:mod:`mission.imports.merge`).
 
 The room frame: x, y the scan's horizontal axes turned by ``yaw_deg`` and shifted so the cloud's lowest
@@ -118,6 +119,8 @@ def fit_floor(points: FloatArray, rng: np.random.Generator, iterations: int, tol
     low = points[z <= z.min() + 0.2 * (z.max() - z.min())]
     if len(low) < 3:
         return np.array([0.0, 0.0, 1.0])
+    if len(low) > 20_000:  # enough to find a plane; keeps each iteration's count cheap
+        low = low[rng.choice(len(low), 20_000, replace=False)]
     best_normal, best_count = np.array([0.0, 0.0, 1.0]), -1
     for _ in range(iterations):
         a, b, c = low[rng.choice(len(low), 3, replace=False)]
@@ -205,8 +208,8 @@ def import_cloud(points: FloatArray, opt: PlyOptions) -> CloudImport:
     top = np.minimum(np.ceil(seg_hi / step - 1e-9) * step, height)
     base = np.where(floor_seen[seg_col], base, 0.0)
     top = np.where(ceiling_seen[seg_col], top, height)
-    base = np.where(base <= opt.band_m + 1e-9, 0.0, base)
-    top = np.where(top >= height - opt.band_m - 1e-9, height, top)
+    base = np.where(base < opt.gap_m, 0.0, base)  # a gap the drone cannot use is closed
+    top = np.where(height - top < opt.gap_m, height, top)
     prisms: list[Prism] = []
     keys = np.stack([np.round(base, 6), np.round(top, 6)], axis=-1)
     classes, inverse = np.unique(keys, axis=0, return_inverse=True)

@@ -93,8 +93,9 @@ def write_grid(folder: Path, occupied: np.ndarray, res: float, origin: tuple[flo
 
 def scan_cloud(boxes: list[TrueBox], size: tuple[float, float, float], rng: np.random.Generator,
                density_per_m2: float = 400.0, noise_m: float = 0.005, strays: int = 200) -> np.ndarray:
-    """Points on what a scanner sees: the floor (not under solid furniture), the ceiling, every box's top
-    and sides (a box's bottom too when it hangs), plus Gaussian noise and uniformly scattered strays."""
+    """Points on what a scanner sees: the floor (not under solid furniture), the ceiling (not above what
+    hangs from it), every box's sides, its top (unless at the ceiling) and its bottom (when it hangs), plus
+    Gaussian noise and uniformly scattered strays."""
     sx, sy, sz = size
     parts = []
     solid = [b for b in boxes if b.base <= 0.0 and (b.x1 - b.x0) * (b.y1 - b.y0) > 0.05]
@@ -107,14 +108,20 @@ def scan_cloud(boxes: list[TrueBox], size: tuple[float, float, float], rng: np.r
     for b in solid:
         if b.top - b.base > 0.3 or b.top >= sz:  # a table's legs are thin: the floor under it is seen
             hidden |= (floor[:, 0] > b.x0) & (floor[:, 0] < b.x1) & (floor[:, 1] > b.y0) & (floor[:, 1] < b.y1)
-    parts += [floor[~hidden], plane(int(density_per_m2 * sx * sy), (0, 0, sz), (sx, sy, sz))]
+    ceiling = plane(int(density_per_m2 * sx * sy), (0, 0, sz), (sx, sy, sz))
+    covered = np.zeros(len(ceiling), dtype=bool)
+    for b in boxes:
+        if b.top >= sz:  # what hangs from the ceiling hides it
+            covered |= (ceiling[:, 0] > b.x0) & (ceiling[:, 0] < b.x1) & (ceiling[:, 1] > b.y0) & (ceiling[:, 1] < b.y1)
+    parts += [floor[~hidden], ceiling[~covered]]
     for b in boxes:
         dx, dy, dz = b.x1 - b.x0, b.y1 - b.y0, b.top - b.base
 
         def n_of(area: float) -> int:
             return max(4, math.ceil(density_per_m2 * area))
 
-        parts.append(plane(n_of(dx * dy), (b.x0, b.y0, b.top), (b.x1, b.y1, b.top)))
+        if b.top < sz:
+            parts.append(plane(n_of(dx * dy), (b.x0, b.y0, b.top), (b.x1, b.y1, b.top)))
         if b.base > 0.0:
             parts.append(plane(n_of(dx * dy), (b.x0, b.y0, b.base), (b.x1, b.y1, b.base)))
         for x in (b.x0, b.x1):

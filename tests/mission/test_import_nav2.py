@@ -205,7 +205,8 @@ def test_bad_map_yaml_is_one_line_and_exit_2(tmp_path: Path, capsys: pytest.Capt
     assert not out.exists()
 
 
-def test_a_dock_inside_a_wall_is_refused_and_nothing_written(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_a_dock_inside_a_wall_is_refused_and_nothing_written(tmp_path: Path,
+                                                             capsys: pytest.CaptureFixture[str]) -> None:
     yaml_path = write_grid(tmp_path, rasterise(apartment_truth(furniture=False), 20.0, 15.0, RES), RES)
     out = tmp_path / "room.yaml"
     assert main(["map", "import", "nav2", str(yaml_path), "--out", str(out), "--dock", "8.05,5,1"]) == 2
