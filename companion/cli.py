@@ -7,6 +7,8 @@
   companion run --config FILE [--map MAP]
   companion console [--socket PATH]
   companion report LOG_DIR
+  companion teach NAME [--z-m Z] [--replace] [--socket PATH]
+  companion frame check [--landmark NAME] [--tolerance-m M] [--socket PATH]
 
 Exit status of ``fly``: 0 completed, 1 aborted by a failsafe (or the operator), 2 bad input or refused
 before arming (nothing armed). Every error is one line on stderr.
@@ -79,6 +81,9 @@ def _parser() -> argparse.ArgumentParser:
     con.add_argument("rest", nargs=argparse.REMAINDER)
     rep = sub.add_parser("report", help="flight report of a log folder", add_help=False)
     rep.add_argument("rest", nargs=argparse.REMAINDER)
+    for name, text in (("teach", "store where the drone is now as a place (daemon)"),
+                       ("frame", "frame check: is the map where the drone says it is (daemon)")):
+        sub.add_parser(name, help=text, add_help=False).add_argument("rest", nargs=argparse.REMAINDER)
     return p
 
 
@@ -90,6 +95,10 @@ def main(argv: list[str] | None = None) -> int:
             print(f"companion {argv[0]}: the companion.{argv[0]} module is not installed", file=sys.stderr)
             return EXIT_BAD_INPUT
         return int(module.main(argv[1:]))
+    if argv and argv[0] in ("teach", "frame"):
+        from companion.ground_cli import main as ground_main
+
+        return ground_main(argv)
     args = _parser().parse_args(argv)
     logging.basicConfig(level=logging.DEBUG if args.verbose else logging.WARNING,
                         format="%(asctime)s %(levelname)s %(name)s: %(message)s")

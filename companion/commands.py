@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import enum
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 
@@ -24,6 +24,8 @@ class CommandName(enum.StrEnum):
     LAND = "land"
     ABORT = "abort"
     MAP_UPDATE = "map_update"
+    TEACH = "teach"
+    FRAME_CHECK = "frame_check"
 
 
 @dataclass(frozen=True)
@@ -70,8 +72,28 @@ class MapUpdate:
     obstacles: tuple[Any, ...]  # mappings as in the map file; checked when the map is rebuilt
 
 
+@dataclass(frozen=True)
+class Teach:
+    """``{"cmd": "teach", "name": "bedside", "z_m": 1.0, "replace": false}``: store where the drone is now
+    (room frame; ``z_m`` instead of its height when given) as place ``name`` in the map file."""
+
+    name: str
+    z_m: float | None = None
+    replace: bool = False
+
+
+@dataclass(frozen=True)
+class FrameCheck:
+    """``{"cmd": "frame_check", "landmark": null, "dock_yaw_deg": null}``: how far the reported position is
+    from the map's dock (or from place ``landmark``, where the drone has been put)."""
+
+    landmark: str | None = None
+    dock_yaw_deg: float | None = None  # the heading it sits on the dock at, room frame (CCW from east)
+
+
 Query = StatusQuery | PlanQuery | Subscribe
-MissionCommand = Goto | Hold | Land | Abort | MapUpdate
+GroundCommand = Teach | FrameCheck  # answered at once by the daemon, never queued for the mission
+MissionCommand = Goto | Hold | Land | Abort | MapUpdate | GroundCommand
 Request = Query | MissionCommand
 
 
@@ -85,17 +107,18 @@ class Reply:
 
     ok: bool
     error: str = ""
+    data: dict[str, Any] = field(default_factory=dict)  # an answer's values (teach, frame_check)
 
     @staticmethod
-    def accepted() -> Reply:
-        return Reply(True)
+    def accepted(data: dict[str, Any] | None = None) -> Reply:
+        return Reply(True, data=dict(data or {}))
 
     @staticmethod
     def refused(error: str) -> Reply:
         return Reply(False, error.splitlines()[0] if error else "refused")
 
     def to_dict(self) -> dict[str, Any]:
-        return {"ok": True} if self.ok else {"ok": False, "error": self.error}
+        return {"ok": True, **self.data} if self.ok else {"ok": False, "error": self.error}
 
 
 def parse_request(obj: object) -> Request:
@@ -124,10 +147,40 @@ def parse_request(obj: object) -> Request:
         return Land()
     if kind is CommandName.ABORT:
         return Abort()
+    if kind is CommandName.TEACH:
+        return _teach(obj)
+    if kind is CommandName.FRAME_CHECK:
+        return _frame_check(obj)
     obstacles = obj.get("obstacles")
     if not isinstance(obstacles, list):
         raise RequestError("map_update needs a list of obstacles")
     return MapUpdate(tuple(obstacles))
+
+
+def _optional_number(obj: dict[str, Any], key: str, cmd: str) -> float | None:
+    value = obj.get(key)
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int | float) or value != value or abs(value) == float("inf"):
+        raise RequestError(f"{cmd}: {key} must be a finite number (got {value!r})")
+    return float(value)
+
+
+def _teach(obj: dict[str, Any]) -> Teach:
+    name = obj.get("name")
+    if not isinstance(name, str) or not name:
+        raise RequestError("teach needs a place name")
+    replace = obj.get("replace", False)
+    if not isinstance(replace, bool):
+        raise RequestError(f"teach: replace must be true or false (got {replace!r})")
+    return Teach(name, _optional_number(obj, "z_m", "teach"), replace)
+
+
+def _frame_check(obj: dict[str, Any]) -> FrameCheck:
+    landmark = obj.get("landmark")
+    if landmark is not None and (not isinstance(landmark, str) or not landmark):
+        raise RequestError("frame_check: landmark must be a place name")
+    return FrameCheck(landmark, _optional_number(obj, "dock_yaw_deg", "frame_check"))
 
 
 def parse_line(line: bytes) -> Request:
@@ -147,5 +200,5 @@ def command_name(cmd: Request) -> CommandName:
 _NAMES: dict[type, CommandName] = {
     StatusQuery: CommandName.STATUS, PlanQuery: CommandName.PLAN, Subscribe: CommandName.SUBSCRIBE,
     Goto: CommandName.GOTO, Hold: CommandName.HOLD, Land: CommandName.LAND, Abort: CommandName.ABORT,
-    MapUpdate: CommandName.MAP_UPDATE,
+    MapUpdate: CommandName.MAP_UPDATE, Teach: CommandName.TEACH, FrameCheck: CommandName.FRAME_CHECK,
 }

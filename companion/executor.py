@@ -24,7 +24,18 @@ import numpy as np
 from companion import failsafe as fs
 from companion.actions import VehicleActions
 from companion.clock import Clock
-from companion.commands import Abort, Goto, Hold, Land, MapUpdate, MissionCommand, Reply, command_name
+from companion.commands import (
+    Abort,
+    FrameCheck,
+    Goto,
+    Hold,
+    Land,
+    MapUpdate,
+    MissionCommand,
+    Reply,
+    Teach,
+    command_name,
+)
 from companion.config import Config
 from companion.dialects.base import Dialect, DialectError
 from companion.energy_meter import EnergyMeter
@@ -32,6 +43,7 @@ from companion.failsafe_supervisor import FailsafeSupervisor
 from companion.flight_context import Flight, MissionAbort, Parts, PreflightError, vec3
 from companion.flight_summary import FlightSummary, LinkSummary, MissionResult, SetpointSummary
 from companion.flightlog import EventLog
+from companion.ground import GroundTools
 from companion.interfaces import Link, Planner, TelemetrySource
 from companion.map_updates import MapHolder
 from companion.mission_state import AT_REST, MissionState, StateBoard
@@ -44,6 +56,7 @@ from companion.step_landing import handle_abort, land_at_dock
 from companion.step_preflight import align, check_before_arming, wait_armable
 from companion.supervisor import Liveness
 from mission.errors import MapError
+from mission.frames import FrameAlignment
 from mission.roommap import RoomMap
 
 from . import views
@@ -109,6 +122,7 @@ class Executor:
                            self.stop, self.liveness)
         self.flight: Flight | None = None
         self._t0 = clock.now()
+        self.ground = GroundTools(cfg, telemetry, self.maps, clock, events, self._flight_frame)
 
     @property
     def state(self) -> MissionState:
@@ -125,7 +139,9 @@ class Executor:
     # ------------------------------------------------------------------ public (control thread)
 
     def submit(self, cmd: MissionCommand) -> Reply:
-        """Validate an operator command and queue it (a map update is applied at once)."""
+        """Validate an operator command and queue it (a map update, teach and frame_check at once)."""
+        if isinstance(cmd, Teach | FrameCheck):
+            return self.ground.handle(cmd)
         flying = self.state not in AT_REST
         name = command_name(cmd).value
         if isinstance(cmd, MapUpdate):
@@ -150,6 +166,10 @@ class Executor:
         self._commands.put(cmd)
         self.events.emit("command", f"operator {name}" + (f" {cmd.place}" if isinstance(cmd, Goto) else ""))
         return Reply.accepted()
+
+    def _flight_frame(self) -> tuple[FrameAlignment, float] | None:
+        f = self.flight
+        return None if f is None or f.alignment is None else (f.alignment, f.started_s)
 
     def next_goto(self, timeout_s: float) -> str | None:
         """Daemon idle loop: wait for a ``goto`` (other commands are meaningless while idle)."""

@@ -54,6 +54,28 @@ class MapHolder:
         return new_map
 
 
+    def set_place(self, name: str, point: Sequence[float]) -> RoomMap:
+        """Add or move place ``name`` (a taught place) in the map flown; raises MapError. A place changes
+        no plan, so the version stays."""
+        with self._lock:
+            raw = self._raw
+        if raw is None:
+            raw = _reload(self.map_path)
+        new_raw = copy.deepcopy(raw)
+        new_raw["places"] = {**(new_raw.get("places") or {}), name: [float(c) for c in point]}
+        new_map = parse_map(new_raw, source=self.map_path, profile=self.profile)
+        with self._lock:
+            self._map, self._raw = new_map, new_raw
+        return new_map
+
+
+def _reload(map_path: str) -> Any:
+    try:
+        return yaml.safe_load(Path(map_path).read_text())
+    except (OSError, yaml.YAMLError) as exc:
+        raise MapError(map_path, "", f"cannot reload: {exc}", has_value=False) from None
+
+
 def updated_raw(raw: Any, obstacles: Sequence[Any]) -> dict[str, Any]:
     """A copy of the raw map mapping with ``obstacles`` appended (or put at their ``index``) (pure)."""
     new_raw = copy.deepcopy(raw)
