@@ -48,6 +48,7 @@ class FrameOffset:
     frame: str
     yaw_error_deg: float | None = None  # reported heading - expected heading, or the two-point map yaw
     yaw_source: str = ""
+    vertical_checked: bool = True  # on the dock it sits on the floor; at a landmark it stands anywhere
 
     @property
     def error_m(self) -> Vec3:
@@ -61,7 +62,8 @@ class FrameOffset:
     def to_dict(self) -> dict[str, Any]:
         return {"reference": self.reference, "frame": self.frame, "expected_m": list(self.expected_m),
                 "reported_m": list(self.reported_m), "error_m": list(self.error_m),
-                "horizontal_m": self.horizontal_m, "vertical_m": abs(self.error_m[2]),
+                "horizontal_m": self.horizontal_m,
+                "vertical_m": abs(self.error_m[2]) if self.vertical_checked else None,
                 "yaw_error_deg": self.yaw_error_deg, "yaw_source": self.yaw_source}
 
 
@@ -84,15 +86,16 @@ def dock_offset(frame: GroundFrame, position_ned_m: Vec3, yaw_ned_rad: float | N
 
 def landmark_offset(frame: GroundFrame, position_ned_m: Vec3, name: str, place_m: Vec3,
                     dock_m: Vec3) -> FrameOffset:
-    """The drone put at place ``name``: its reported position against the map; with a dock reading in the
-    same frame, also the map's yaw error from the two points."""
+    """The drone put at place ``name`` (on a table, on the floor under it, held there: its height is not
+    compared): its reported position against the map; with a dock reading in the same frame, also the
+    map's yaw error from the two points."""
     reported = _vec(frame.alignment.local_ned_to_room(np.asarray(position_ned_m)))
     yaw_error = None
     if frame.dock_local_ned_m is not None:
         dock_reported = frame.alignment.local_ned_to_room(np.asarray(frame.dock_local_ned_m))
         yaw_error = two_point_yaw_deg(dock_floor(dock_m), place_m, _vec(dock_reported), reported)
     return FrameOffset(name, place_m, reported, frame.kind, yaw_error,
-                       "dock to landmark" if yaw_error is not None else "")
+                       "dock to landmark" if yaw_error is not None else "", vertical_checked=False)
 
 
 def two_point_yaw_deg(a_map: Vec3, b_map: Vec3, a_reported: Vec3, b_reported: Vec3,

@@ -90,7 +90,7 @@ class GroundTools:
                                          dock)
         except MapError as exc:
             return Reply.refused(f"{what}: {exc}")
-        self.events.emit("frame", describe(offset), **offset.to_dict())
+        self.events.emit("command", f"frame check: {describe(offset)}", **offset.to_dict())
         return Reply.accepted(offset.to_dict())
 
 

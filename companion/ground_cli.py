@@ -93,7 +93,7 @@ def _report(reply: dict, args: argparse.Namespace) -> int:  # type: ignore[type-
     off = []
     if horizontal > args.tolerance_m:
         off.append(f"horizontal {horizontal:.3f} m > {args.tolerance_m:g}")
-    if vertical > args.z_tolerance_m:
+    if vertical is not None and vertical > args.z_tolerance_m:
         off.append(f"vertical {vertical:.3f} m > {args.z_tolerance_m:g}")
     if yaw is not None and abs(yaw) > args.yaw_tolerance_deg:
         off.append(f"yaw {yaw:+.1f} deg > {args.yaw_tolerance_deg:g}")
