@@ -2,7 +2,8 @@
 
 Requests: ``{"cmd": "status"}``, ``{"cmd": "plan"}``, ``{"cmd": "goto", "place": "armchair"}``,
 ``{"cmd": "hold"}``, ``{"cmd": "land"}``, ``{"cmd": "abort"}``,
-``{"cmd": "map_update", "obstacles": [...]}``, ``{"cmd": "subscribe"}`` (then ``{"event": "status", ...}``
+``{"cmd": "map_update", "obstacles": [...]}``, ``{"cmd": "teach", "name": "bedside"}``,
+``{"cmd": "frame_check", "landmark": null}``, ``{"cmd": "subscribe"}`` (then ``{"event": "status", ...}``
 at about 5 Hz and ``{"event": "log", ...}`` records until the client closes). Errors are
 ``{"ok": false, "error": "one line"}``. The socket file is mode 0660: only the service's group commands
 the drone. Each line is parsed once, here, into a typed request (:func:`companion.commands.parse_line`);
