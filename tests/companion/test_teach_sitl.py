@@ -82,8 +82,9 @@ def daemon(tmp: Path, n: int, companion_map: Path, sitl_map: Path, frame: dict[s
     sitl = start_sitl(tmp, n, map_path=sitl_map)
     out = open(tmp / "daemon.out", "wb")  # noqa: SIM115 - the child keeps its own descriptor
     proc = subprocess.Popen([sys.executable, "-m", "companion", "run", "--config", str(tmp / "companion.yaml"),
-                             "--map", str(companion_map)], cwd=REPO_ROOT, env=dict(os.environ, PYTHONPATH=str(REPO_ROOT)),
-                            stdout=out, stderr=subprocess.STDOUT, start_new_session=True)
+                             "--map", str(companion_map)], cwd=REPO_ROOT,
+                            env=dict(os.environ, PYTHONPATH=str(REPO_ROOT)), stdout=out, stderr=subprocess.STDOUT,
+                            start_new_session=True)
     out.close()
     sock = str(tmp / "control.sock")
     try:
