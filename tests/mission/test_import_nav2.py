@@ -18,6 +18,7 @@ from mission.imports.nav2 import FREE, OCCUPIED, UNKNOWN, occupancy_grid, read_i
 from mission.planner import PlannerConfig, plan_path
 from mission.roommap import load_map
 from tests.helpers.scenes import TrueBox, apartment_truth, rasterise, write_grid
+from tests.mission.import_checks import draw_top
 
 RES = 0.05
 
@@ -142,7 +143,7 @@ def test_imported_apartment_covers_the_truth_and_keeps_free_space_free(apartment
     assert f"{blocked} occupied or unknown cells of 120000 became {len(room.obstacles)} prisms" in text
 
 
-def test_imported_apartment_plans_through_a_doorway(apartment) -> None:  # type: ignore[no-untyped-def]
+def test_imported_apartment_plans_through_a_doorway_and_draws(apartment, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     out, _ = apartment
     room = load_map(out)
     cfg = PlannerConfig(population=20, iterations=150, hs_iterations=30)
@@ -151,6 +152,8 @@ def test_imported_apartment_plans_through_a_doorway(apartment) -> None:  # type:
     path = np.asarray(result.path)
     crossing = path[np.argmin(np.abs(path[:, 0] - 8.05))]
     assert 3.0 < crossing[1] < 3.9  # through the door in the wall at x = 8
+    pixels = draw_top(room, tmp_path / "top.png", path)
+    assert (pixels < 200).mean() > 0.01  # walls, furniture and the path drawn, not a blank figure
 
 
 def test_heights_by_region_and_by_component_in_the_map_frame(tmp_path: Path) -> None:
