@@ -1,6 +1,6 @@
 """`companion teach` and `companion frame check` against the real daemon (`companion run`) and the SITL.
 
-SITL instances 60..64 (tests/helpers/sitl.py: 60 apart from 0..19, 25..29, 72..79 and from each other's
+SITL instances 101..105 (tests/helpers/sitl.py: 60 apart from 0..19, 25..29, 72..79 and from each other's
 +-40 mirror ranges 20..24 and 100..104, which nobody uses). The SITL starts under the dock of ITS map; a
 companion map whose dock lies elsewhere is how a deliberate frame offset is made.
 """
@@ -32,7 +32,7 @@ from tests.helpers.sitl import REPO_ROOT, private_gcs_port, start_sitl
 
 pytestmark = [pytest.mark.sitl, pytest.mark.timeout(300)]
 
-INSTANCES = (60, 61, 62, 63, 64)
+INSTANCES = (101, 102, 103, 104, 105)
 
 # the SITL starts at (1.0, 2.0) (SMALL_ROOM's dock); this map says the dock is 0.6 m further east, has a
 # sofa where the drone really stands and a landmark "here" above it
