@@ -1,7 +1,7 @@
 """`companion teach` and `companion frame check` against the real daemon (`companion run`) and the SITL.
 
-SITL instances 101..105 (tests/helpers/sitl.py: 60 apart from 0..19, 25..29, 72..79 and from each other's
-+-40 mirror ranges 20..24 and 100..104, which nobody uses). The SITL starts under the dock of ITS map; a
+SITL instances 101..105 (the port table in tests/helpers/sitl.py: their mirrors 61..65 and 141..145 are
+unused). The SITL starts under the dock of ITS map; a
 companion map whose dock lies elsewhere is how a deliberate frame offset is made.
 """
 
