@@ -138,6 +138,7 @@ class _Session:
         self.origin = origin
         self.executor: Executor | None = None
         self.server: ControlServer | None = None
+        self.sensor_link: MavLink | None = None
 
     def open(self) -> None:
         self.link.start()
@@ -165,9 +166,29 @@ class _Session:
         self.executor = Executor(self.cfg, self.link, self.telemetry, dialect, self.room_map, self.map_path,
                                  self.events, self.clock, stop=self.stop, origin_m=self.origin,
                                  notify=sdnotify.status)
+        self._wire_sensing(self.executor)
         self.server = ControlServer(self.cfg.control_socket_path(), self.executor)
         self.server.start()
         self.events.emit("link", f"control socket {self.server.path}")
+
+    def _wire_sensing(self, executor: Executor) -> None:
+        """Sensing on: every autopilot message to the perception; the optional extra sensor input too,
+        its sensor messages forwarded to the flight controller."""
+        rt = executor.sensing
+        if rt is None:
+            return
+        self.telemetry.add_listener(rt.on_message)
+        url = self.cfg.sensing.connect
+        if url is None:
+            self.events.emit("sensing", "sensing on: obstacle scans from the autopilot link")
+            return
+        self.sensor_link = connect(url, clock=self.clock, system_id=self.cfg.link.system_id,
+                                   component_id=self.cfg.link.component_id)
+        self.sensor_link.add_listener(rt.on_input_message)
+        rt.forward_to(self.link.send)
+        self.sensor_link.start()
+        forward = "forwarded to the flight controller" if self.cfg.sensing.forward else "not forwarded"
+        self.events.emit("sensing", f"sensing on: obstacle scans from the autopilot link and {url} ({forward})")
 
     def start_flight_logs(self, place: str) -> Path:
         log_dir = Path(self.cfg.logs.dir) / flight_dir_name(self.room_map.name, place)
@@ -181,6 +202,8 @@ class _Session:
             self.server.close()
         if self.executor is not None:
             self.executor.streamer.stop()
+        if self.sensor_link is not None:
+            self.sensor_link.close()
         self.link.close()
         self.events.close()
 

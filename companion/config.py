@@ -14,6 +14,7 @@ from typing import Any
 
 import yaml
 
+from companion.perception.settings import SensingConfig, SensingConfigError
 from mission.safety import PROFILES, SafetyProfile
 from mission.vehicle import Vehicle, VehicleError, default_vehicle, load_vehicle
 
@@ -84,6 +85,7 @@ class SafetyConfig:
     battery_land_pct: float = 10.0  # in flight: below this, land now
     battery_min_v: float | None = None
     max_replans: int = 3
+    person_clearance_m: float = 0.5  # beyond the vehicle's 0.35 m, around people (sensing)
     # from the vehicle file (vehicle.file), not settable here: one model for planner, SITL and companion
     battery_reserve_pct: float = field(default_factory=lambda: default_vehicle().battery.reserve_pct)
     battery_capacity_wh: float = field(default_factory=lambda: default_vehicle().battery.energy_j / 3600.0)
@@ -92,6 +94,27 @@ class SafetyConfig:
     @property
     def safety_profile(self) -> SafetyProfile:
         return PROFILES[self.profile]
+
+
+@dataclass(frozen=True)
+class SensingSettings:
+    """The ``sensing:`` section: the switch, the optional extra sensor input, and the perception parameters.
+
+    ``enabled`` false (the default) flies exactly as without a sensor. ``connect``: an extra MAVLink input
+    (e.g. ``udpin:127.0.0.1:14600``) for a sensor process on the companion; its OBSTACLE_DISTANCE and
+    DISTANCE_SENSOR messages (any component) are used and, with ``forward``, sent on to the flight controller.
+    ``scan_clock``: ``message`` (a scan's ``time_usec`` is on the flight controller's boot clock) or
+    ``arrival`` (stamp scans with their arrival time minus the sensor delay).
+    """
+
+    enabled: bool = False
+    connect: str | None = None
+    forward: bool = True
+    scan_clock: str = "message"
+    perception: SensingConfig = SensingConfig()  # every other key; person_clearance_m comes from safety
+
+
+_SENSING_OWN = {"enabled": bool, "connect": str, "forward": bool, "scan_clock": str}
 
 
 @dataclass(frozen=True)
@@ -120,6 +143,7 @@ class Config:
     control: ControlConfig = ControlConfig()
     logs: LogsConfig = LogsConfig()
     vehicle: VehicleConfig = VehicleConfig()
+    sensing: SensingSettings = SensingSettings()
     source: str = "<defaults>"
     vehicle_model: Vehicle = field(default_factory=default_vehicle)  # loaded from vehicle.file
 
@@ -157,6 +181,7 @@ _RANGES: dict[tuple[str, str], tuple[float, float]] = {
     ("planner", "replan_iterations"): (1, 100000),
     ("planner", "replan_hs_iterations"): (0, 100000),
     ("mission", "arrival_radius_m"): (0.01, 5.0),
+    ("safety", "person_clearance_m"): (0.0, 5.0),
 }
 _CHOICES = {
     ("link", "dialect"): ("auto", "px4", "ardupilot"),
@@ -186,8 +211,11 @@ def parse_config(data: Any, source: str = "<memory>") -> Config:
         raise ConfigError(f"{source}: top level must be a mapping (got {type(data).__name__})")
     sections: dict[str, Any] = {}
     for key, raw in data.items():
+        if key == "sensing":
+            continue
         if key not in _SECTIONS:
-            raise ConfigError(f"{source}: {key}: unknown section (expected one of {', '.join(_SECTIONS)})")
+            raise ConfigError(f"{source}: {key}: unknown section (expected one of "
+                              f"{', '.join([*_SECTIONS, 'sensing'])})")
         if raw is None:
             raw = {}
         if not isinstance(raw, dict):
@@ -202,7 +230,38 @@ def parse_config(data: Any, source: str = "<memory>") -> Config:
     sections["safety"] = replace(safety, battery_reserve_pct=vehicle.battery.reserve_pct,
                                  battery_capacity_wh=vehicle.battery.energy_j / 3600.0,
                                  hover_power_w=vehicle.hover_power_w)
-    return Config(**sections, source=source, vehicle_model=vehicle)
+    sensing = parse_sensing(data.get("sensing"), source, sections["safety"].person_clearance_m)
+    return Config(**sections, sensing=sensing, source=source, vehicle_model=vehicle)
+
+
+def parse_sensing(raw: Any, source: str, person_clearance_m: float) -> SensingSettings:
+    """The ``sensing:`` section: its own keys here, the perception keys through ``SensingConfig.from_dict``."""
+    if raw is None:
+        raw = {}
+    if not isinstance(raw, dict):
+        raise ConfigError(f"{source}: sensing: must be a mapping (got {raw!r})")
+    own: dict[str, Any] = {}
+    rest: dict[str, Any] = {}
+    for key, value in raw.items():
+        if key == "person_clearance_m":
+            raise ConfigError(f"{source}: sensing.person_clearance_m: set it as safety.person_clearance_m "
+                              f"(got {value!r})")
+        if key not in _SENSING_OWN:
+            rest[key] = value
+            continue
+        where = f"sensing.{key}"
+        if key == "connect" and value is None:
+            continue
+        own[key] = _coerce(source, where, _SENSING_OWN[key].__name__, value)
+    if own.get("scan_clock", "message") not in ("message", "arrival"):
+        raise ConfigError(f"{source}: sensing.scan_clock: must be one of message, arrival "
+                          f"(got {own['scan_clock']!r})")
+    try:
+        perception = SensingConfig.from_dict({**rest, "person_clearance_m": person_clearance_m}, source)
+    except SensingConfigError as exc:
+        text = str(exc).replace("sensing.person_clearance_m", "safety.person_clearance_m")
+        raise ConfigError(text) from None
+    return SensingSettings(**own, perception=perception)
 
 
 def _section(source: str, section: str, cls: type, raw: dict[str, Any]) -> Any:

@@ -37,11 +37,13 @@ from companion.map_updates import MapHolder
 from companion.mission_state import AT_REST, MissionState, StateBoard
 from companion.planning import PlanningError, plan_leg
 from companion.recorder import Ending, EnergySource, FlightRecorder
+from companion.sensing import SensingRuntime
 from companion.setpoints import Streamer
 from companion.status import MissionStatus
 from companion.step_flight import arm_and_takeoff, fly_legs
 from companion.step_landing import handle_abort, land_at_dock
 from companion.step_preflight import align, check_before_arming, wait_armable
+from companion.step_sensing import sensing_ready
 from companion.supervisor import Liveness
 from mission.errors import MapError
 from mission.roommap import RoomMap
@@ -63,6 +65,7 @@ STEPS: tuple[Step, ...] = (
     Step("preflight", check_before_arming),
     Step("wait_armable", wait_armable),
     Step("align", align),
+    Step("sensing_ready", sensing_ready),
     Step("arm_and_takeoff", arm_and_takeoff),
     Step("legs", fly_legs),
     Step("land_at_dock", land_at_dock),
@@ -104,9 +107,11 @@ class Executor:
         self.board = StateBoard(events, notify)
         self._energy = energy or (lambda: EnergyMeter(cfg.vehicle_model))  # the vehicle model, whole flight
         self._commands: queue.Queue[MissionCommand] = queue.Queue()
+        self.sensing = (SensingRuntime(cfg.sensing, self.profile, events, lambda: self.maps.room_map)
+                        if cfg.sensing.enabled else None)
         self.parts = Parts(cfg, VehicleActions(link, telemetry, dialect, clock, self.stop), telemetry,
                            self.streamer, self.maps, self.board, self._commands, events, clock, planner,
-                           self.stop, self.liveness)
+                           self.stop, self.liveness, self.sensing)
         self.flight: Flight | None = None
         self._t0 = clock.now()
 
@@ -192,6 +197,9 @@ class Executor:
             if f.operator_abort:
                 return self._finish(f, MissionResult.ABORTED, EXIT_ABORTED,
                                     "operator abort: returned to the dock and landed")
+            if f.sensing_abort is not None:
+                return self._finish(f, MissionResult.ABORTED, EXIT_ABORTED,
+                                    f"blocked: returned to the dock and landed ({f.sensing_abort})")
             if not f.recorder.arrived:
                 return self._finish(f, MissionResult.ABORTED, EXIT_ABORTED, "never reached the place")
             return self._finish(f, MissionResult.COMPLETED, EXIT_COMPLETED, "completed")

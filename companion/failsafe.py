@@ -22,6 +22,7 @@ PREDICTED_BREACH   replan     the predicted position (commanded path ahead + cur
 TRACKING_ERROR     replan     too far from the setpoint: hold, replan from the current position, continue
 PATH_BLOCKED       replan     the rest of the planned path is no longer clear (a ``map_update``): hold, replan
 PLANNER_FAILURE    land       no feasible path from here (in flight): hold, then land
+SENSOR_TIMEOUT     land       sensing is on and no obstacle scan arrived for sensing.timeout_s: hold, then land
 =================  =========  ===============================================================================
 """
 
@@ -49,6 +50,7 @@ class Reason(enum.Enum):
     TRACKING_ERROR = "tracking_error"
     PATH_BLOCKED = "path_blocked"
     PLANNER_FAILURE = "planner_failure"
+    SENSOR_TIMEOUT = "sensor_timeout"
 
 
 class Action(enum.Enum):
@@ -68,6 +70,7 @@ ACTIONS: dict[Reason, Action] = {
     Reason.TRACKING_ERROR: Action.REPLAN,
     Reason.PATH_BLOCKED: Action.REPLAN,
     Reason.PLANNER_FAILURE: Action.LAND,
+    Reason.SENSOR_TIMEOUT: Action.LAND,
 }
 
 
@@ -95,6 +98,7 @@ class Context:
     battery_min_v: float | None = None
     remaining_path_m: np.ndarray | None = field(default=None, compare=False)  # (N, 3), after a map update
     planner_failed: bool = False
+    sensor_timeout_detail: str | None = None  # the perception core's failsafe detail, when it decided one
 
 
 def heartbeat_lost(s: Snapshot, c: Context) -> Reason | None:
@@ -194,6 +198,12 @@ def path_blocked(s: Snapshot, c: Context) -> Reason | None:
     return Reason.PATH_BLOCKED if float(np.min(c.clearance_fn(c.remaining_path_m))) < 0.0 else None
 
 
+def sensor_timeout(s: Snapshot, c: Context) -> Reason | None:
+    if not c.in_flight or c.sensor_timeout_detail is None:
+        return None
+    return Reason.SENSOR_TIMEOUT
+
+
 def planner_failure(s: Snapshot, c: Context) -> Reason | None:
     return Reason.PLANNER_FAILURE if c.planner_failed else None
 
@@ -207,6 +217,7 @@ CHAIN: tuple[Check, ...] = (
     fc_failsafe,
     mode_takeover,
     battery_low,
+    sensor_timeout,
     planner_failure,
     predicted_breach,
     path_blocked,

@@ -80,6 +80,8 @@ def describe(reason: fs.Reason, snap: Snapshot, ctx: fs.Context) -> str:
         return f"tracking error {np.linalg.norm(np.subtract(snap.position_m, ctx.setpoint_m)):.2f} m"
     if reason is fs.Reason.PATH_BLOCKED:
         return "the remaining path is no longer clear (map update)"
+    if reason is fs.Reason.SENSOR_TIMEOUT:
+        return ctx.sensor_timeout_detail or "no sensor data"
     if reason is fs.Reason.PREDICTED_BREACH:
         return f"clearance breach predicted within {ctx.lookahead_s:g} s at {snap.position_m}"
     return reason.value
@@ -96,6 +98,7 @@ class Expectation:
     source: Source | None
     expected_modes: frozenset[str]
     remaining_path_m: np.ndarray | None = None  # set once after a map update, on a leg
+    sensor_timeout_detail: str | None = None  # sensing decided its failsafe (no scans for sensing.timeout_s)
 
 
 class FailsafeSupervisor:
@@ -148,6 +151,7 @@ class FailsafeSupervisor:
             battery_land_reserve_pct=safety.battery_land_pct,
             battery_min_v=safety.battery_min_v,
             remaining_path_m=exp.remaining_path_m,
+            sensor_timeout_detail=exp.sensor_timeout_detail,
         )
 
     def check(self, snap: Snapshot, exp: Expectation, now_s: float, *, log: bool = True) -> Verdict | None:

@@ -22,10 +22,13 @@ from companion.commands import Abort, Goto, Hold, Land, MissionCommand
 from companion.config import Config
 from companion.failsafe_supervisor import Expectation, FailsafeSupervisor, Phase, Response
 from companion.flightlog import EventLog, write_json
+from companion.governed import GovernedSource
 from companion.interfaces import Plan, Planner, TelemetrySource
 from companion.map_updates import MapHolder
 from companion.mission_state import Leg, MissionState, StateBoard
+from companion.perception import Decision, Reaction
 from companion.recorder import FlightRecorder
+from companion.sensing import SensingRuntime
 from companion.setpoints import HoldSource, Source, Streamer
 from companion.status import FailsafeStatus
 from companion.supervisor import Liveness
@@ -34,6 +37,7 @@ from mission.frames import FrameAlignment
 
 Vec3 = tuple[float, float, float]
 TICK_S = 0.1  # monitoring period: failsafes are checked at 10 Hz (setpoints stream on their own)
+SENSED_PHASES = (Phase.LEG, Phase.HOVER, Phase.HOLD)
 
 
 class PreflightError(Exception):
@@ -66,6 +70,33 @@ class ReturnHome(Exception):
     pass
 
 
+class Retreat(Exception):
+    """Sensing: back away to ``setpoint_m`` (room frame, m), then hold."""
+
+    def __init__(self, setpoint_m: Vec3, detail: str):
+        super().__init__(detail)
+        self.setpoint_m = setpoint_m
+        self.detail = detail
+
+
+class SenseReplan(Exception):
+    """Sensing: replan around unmapped obstacles (the ``map_update`` obstacle list)."""
+
+    def __init__(self, obstacles: list[dict[str, object]], detail: str):
+        super().__init__(detail)
+        self.obstacles = obstacles
+        self.detail = detail
+
+
+class Blocked(Exception):
+    """Sensing: blocked too long; return to the dock (``land_at_m`` None) or land at ``land_at_m``."""
+
+    def __init__(self, detail: str, land_at_m: Vec3 | None):
+        super().__init__(detail)
+        self.detail = detail
+        self.land_at_m = land_at_m
+
+
 def vec3(p: object) -> Vec3:
     q = np.asarray(p, dtype=float)
     return (float(q[0]), float(q[1]), float(q[2]))
@@ -87,6 +118,7 @@ class Parts:
     planner: Planner
     stop: threading.Event
     liveness: Liveness
+    sensing: SensingRuntime | None = None
 
 
 @dataclass
@@ -115,6 +147,9 @@ class Flight:
     checked_map_version: int = 0
     replan_files: int = 0
     started_s: float = 0.0
+    decision: Decision | None = None  # the sensing decision of the last tick (None: sensing off)
+    sensing_paused: bool = False  # flying to a landing spot: decisions are not acted on
+    sensing_abort: str | None = None  # blocked: returned to the dock instead of reaching the place
 
     # ------------------------------------------------------------------ reading and waiting
 
@@ -164,15 +199,34 @@ class Flight:
 
     def expectation(self, phase: Phase, remaining_path_m: np.ndarray | None = None) -> Expectation:
         streamer = self.parts.streamer
+        d = self.decision
         return Expectation(phase=phase, in_flight=self.in_flight, streaming=streamer.running,
                            setpoint=streamer.last_setpoint, source=self.source,
-                           expected_modes=frozenset(self.expected_modes), remaining_path_m=remaining_path_m)
+                           expected_modes=frozenset(self.expected_modes), remaining_path_m=remaining_path_m,
+                           sensor_timeout_detail=d.detail if d is not None and d.action is Reaction.FAILSAFE
+                           else None)
+
+    def sense(self, snap: Snapshot, phase: Phase) -> Decision | None:
+        """One sensing decision for this tick (legs, hover, holds), kept in :attr:`decision`."""
+        rt = self.parts.sensing
+        self.decision = None
+        if rt is None or phase not in SENSED_PHASES or snap.position_m is None:
+            return None
+        now = self.now()
+        path = None
+        if phase is Phase.LEG and isinstance(self.source, GovernedSource):
+            path = np.vstack([np.asarray(snap.position_m, dtype=float)[None, :], self.source.path_ahead(now)])
+        self.decision = rt.react(now, snap.position_m, snap.velocity_m_s or (0.0, 0.0, 0.0), path,
+                                 self.parts.maps.profile.v_max_m_s, in_flight=self.in_flight,
+                                 return_feasible=self.parts.board.now.leg is not Leg.RETURN)
+        return self.decision
 
     def tick(self, phase: Phase) -> Snapshot:
         """One monitoring tick: record, apply operator commands, check failsafes (raises to act)."""
         snap = self.snapshot()
         self.record(snap, phase)
         self.apply_commands()
+        self.sense(snap, phase)
         remaining = None
         version = self.parts.maps.version
         if version != self.checked_map_version and phase is Phase.LEG:

@@ -37,6 +37,20 @@ class MapHolder:
         with self._lock:
             return self._map
 
+    def candidate(self, obstacles: Sequence[Any]) -> RoomMap:
+        """The map ``apply`` would make, without making it current (to plan on before committing)."""
+        with self._lock:
+            raw = self._raw
+        if raw is None:
+            raw = self._reload()
+        return parse_map(updated_raw(raw, obstacles), source=f"{self.map_path} (+sensed)", profile=self.profile)
+
+    def _reload(self) -> Any:
+        try:
+            return yaml.safe_load(Path(self.map_path).read_text())
+        except (OSError, yaml.YAMLError) as exc:
+            raise MapError(self.map_path, "", f"cannot reload for map_update: {exc}", has_value=False) from None
+
     def apply(self, obstacles: Sequence[Any]) -> RoomMap:
         """Add or replace obstacles; returns the new map. Raises MapError (file, key, value) when invalid."""
         with self._lock:

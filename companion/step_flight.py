@@ -12,26 +12,41 @@ import numpy as np
 
 from companion import failsafe as fs
 from companion.failsafe_supervisor import Phase
-from companion.flight_context import TICK_S, Flight, MissionAbort, Replan, Retarget, ReturnHome
+from companion.flight_context import (
+    TICK_S,
+    Blocked,
+    Flight,
+    MissionAbort,
+    Replan,
+    Retarget,
+    Retreat,
+    ReturnHome,
+    SenseReplan,
+)
+from companion.governed import GovernedSource
 from companion.interfaces import Plan
 from companion.mission_state import Leg, MissionState
 from companion.planning import PlanningError
 from companion.setpoints import HoldSource, LineTrajectory, Source, TrajectorySource
 from companion.status import FailsafeStatus
+from companion.step_sensing import act_on_decision
+from mission.roommap import RoomMap
 
 Vec3 = tuple[float, float, float]
 SETTLE_BEFORE_REPLAN_S = 1.5  # hold at most this long (until slower than 0.15 m/s) before replanning
 
 
 def follow(f: Flight, source: Source, goal: Vec3, *, phase: Phase, radius_m: float | None,
-           duration_s: float | None = None) -> None:
-    """Stream ``source`` until it is done and the vehicle is within ``radius_m`` of ``goal``."""
+           duration_s: float | None = None, retreating_to: tuple[float, float] | None = None) -> None:
+    """Stream ``source`` until it is done and the vehicle is within ``radius_m`` of ``goal``
+    (acting on the sensing decision of every tick, :func:`companion.step_sensing.act_on_decision`)."""
     f.source = source
     f.parts.streamer.set_source(source)
     start = f.now()
     settle_deadline: float | None = None
     while True:
         snap = f.tick(phase)
+        act_on_decision(f, source, phase, retreating_to)
         now = f.now()
         if isinstance(source, TrajectorySource):
             f.parts.board.update(progress=source.progress(now))
@@ -119,6 +134,12 @@ def fly_legs(f: Flight) -> None:
             f.emit("state", "operator abort: returning to the dock")
             f.operator_abort = True
             break
+        except Blocked as bl:
+            if bl.land_at_m is not None:
+                land_at(f, bl.land_at_m, bl.detail)
+            f.emit("state", f"blocked: returning to the dock ({bl.detail})")
+            f.sensing_abort = bl.detail
+            break
     here = f.position()
     if (f.parts.maps.version != f.plan_versions.get(id(back), 0) or target_goal != f.goal_m
             or np.linalg.norm(np.subtract(here, back.path[0])) > cfg.mission.arrival_radius_m):
@@ -132,6 +153,8 @@ def fly_legs(f: Flight) -> None:
             back = plan_from_here(f, f.dock_m, fs.Reason.PATH_BLOCKED, "return")
         except ReturnHome:
             back = plan_from_here(f, f.dock_m, fs.Reason.PATH_BLOCKED, "return")
+        except Blocked as bl:
+            land_at(f, bl.land_at_m or f.position(), bl.detail)
 
 
 def fly_leg(f: Flight, leg: Leg, plan: Plan, goal: Vec3) -> None:
@@ -145,11 +168,22 @@ def fly_leg(f: Flight, leg: Leg, plan: Plan, goal: Vec3) -> None:
         f.plan_versions.setdefault(id(plan), f.parts.maps.version)
         f.current_plan = plan
         f.checked_map_version = f.parts.maps.version
-        source = TrajectorySource(plan.trajectory, f.now(), f.yaw_rad, cfg.setpoints.yaw)
+        source = leg_source(f, plan)
         try:
             follow(f, source, goal, phase=Phase.LEG, radius_m=cfg.mission.arrival_radius_m)
             f.emit("state", f"{leg.value} leg done", leg=leg.value)
             return
+        except Retreat as rt:
+            back_away(f, rt)
+            plan = plan_from_here(f, goal, fs.Reason.PATH_BLOCKED, "after backing away")
+        except SenseReplan as sr:
+            replans += 1
+            f.recorder.replans += 1
+            if replans > cfg.safety.max_replans:
+                raise MissionAbort(fs.Reason.PATH_BLOCKED, fs.Action.LAND,
+                                   f"{sr.detail}; {replans - 1} replans did not help") from None
+            plan = sense_replan(f, goal, sr) or plan_from_here(f, goal, fs.Reason.PATH_BLOCKED,
+                                                               "no way around the sensed obstacle: waiting")
         except Replan as rp:
             replans += 1
             f.recorder.replans += 1
@@ -160,7 +194,16 @@ def fly_leg(f: Flight, leg: Leg, plan: Plan, goal: Vec3) -> None:
 
 
 def plan_from_here(f: Flight, goal: Vec3, reason: fs.Reason, detail: str) -> Plan:
-    """Hold where we are, let the vehicle settle briefly, plan from the current position."""
+    """Hold where we are, let the vehicle settle briefly, plan from the current position (a failure lands)."""
+    plan = try_plan_from_here(f, goal, reason, detail)
+    assert plan is not None
+    return plan
+
+
+def try_plan_from_here(f: Flight, goal: Vec3, reason: fs.Reason, detail: str, *, room_map: RoomMap | None = None,
+                       fail_ok: bool = False) -> Plan | None:
+    """:func:`plan_from_here` on ``room_map`` (default: the current map); with ``fail_ok`` a failure
+    returns None instead of landing."""
     parts = f.parts
     here = f.position()
     parts.streamer.set_source(HoldSource(here, f.yaw_rad))
@@ -176,9 +219,13 @@ def plan_from_here(f: Flight, goal: Vec3, reason: fs.Reason, detail: str) -> Pla
     start = f.position()
     t0 = f.now()
     try:
-        plan = parts.planner(parts.maps.room_map, start, goal, parts.cfg.planner, parts.maps.profile, replan=True)
+        plan = parts.planner(room_map or parts.maps.room_map, start, goal, parts.cfg.planner, parts.maps.profile,
+                             replan=True)
     except PlanningError as exc:
         f.emit("plan", f"replanning failed: {exc}", feasible=False)
+        if fail_ok:
+            f.set_failsafe(FailsafeStatus())
+            return None
         raise MissionAbort(fs.Reason.PLANNER_FAILURE, fs.Action.LAND, str(exc)) from None
     elapsed = f.now() - t0
     f.recorder.replanned(elapsed)
@@ -195,5 +242,74 @@ def hover(f: Flight, place: str, goal: Vec3) -> None:
     f.emit("state", f"arrived at {place}", position_m=list(f.position()),
            error_m=float(np.linalg.norm(np.subtract(f.position(), goal))))
     f.recorder.arrived = True
-    follow(f, HoldSource(goal, f.yaw_rad), goal, phase=Phase.HOVER, radius_m=None,
-           duration_s=f.parts.cfg.mission.hover_s)
+    end_s = f.now() + f.parts.cfg.mission.hover_s
+    spot = goal
+    while f.now() < end_s:
+        try:
+            follow(f, HoldSource(spot, f.yaw_rad), spot, phase=Phase.HOVER, radius_m=None,
+                   duration_s=end_s - f.now())
+        except Retreat as rt:
+            spot = back_away(f, rt)
+        except Blocked as bl:
+            if bl.land_at_m is not None:
+                land_at(f, bl.land_at_m, bl.detail)
+            f.emit("state", f"blocked while hovering: returning ({bl.detail})")
+            return
+
+
+# ---------------------------------------------------------------------- sensing reactions
+
+
+def leg_source(f: Flight, plan: Plan) -> TrajectorySource:
+    """The leg's setpoint source: governed by the sensing decisions when sensing is on."""
+    cfg = f.parts.cfg
+    if f.parts.sensing is None:
+        return TrajectorySource(plan.trajectory, f.now(), f.yaw_rad, cfg.setpoints.yaw)
+    return GovernedSource(plan.trajectory, f.now(), f.yaw_rad, cfg.setpoints.yaw,
+                          accel_m_s2=cfg.sensing.perception.brake_accel_m_s2)
+
+
+def back_away(f: Flight, rt: Retreat) -> Vec3:
+    """Fly straight to the retreat setpoint at the current height, then hold until the retreat is over;
+    a new retreat (a setpoint elsewhere) re-targets. Returns where it holds."""
+    profile = f.parts.maps.profile
+    while True:
+        here = f.position()
+        target = (rt.setpoint_m[0], rt.setpoint_m[1], here[2])
+        line = LineTrajectory(here, target, profile.v_max_m_s, profile.a_max_m_s2)
+        f.set_state(MissionState.HOLDING, f"backing away ({rt.detail})")
+        try:
+            follow(f, TrajectorySource(line, f.now(), f.yaw_rad), target, phase=Phase.HOLD, radius_m=None,
+                   retreating_to=target[:2])
+            follow(f, HoldSource(target, f.yaw_rad), target, phase=Phase.HOLD, radius_m=None,
+                   duration_s=f.parts.cfg.sensing.perception.resume_clear_s, retreating_to=target[:2])
+            return target
+        except Retreat as again:
+            rt = again
+
+
+def land_at(f: Flight, spot_m: Vec3, detail: str) -> None:
+    """Blocked with no way back: fly to above ``spot_m`` at the current height, then land there."""
+    here = f.position()
+    target = (spot_m[0], spot_m[1], here[2])
+    f.sensing_paused = True
+    profile = f.parts.maps.profile
+    line = LineTrajectory(here, target, min(0.5, profile.v_max_m_s), profile.a_max_m_s2)
+    f.set_state(MissionState.HOLDING, f"blocked: flying to a landing spot ({detail})")
+    follow(f, TrajectorySource(line, f.now(), f.yaw_rad), target, phase=Phase.HOLD, radius_m=None)
+    raise MissionAbort(None, fs.Action.LAND, detail)
+
+
+def sense_replan(f: Flight, goal: Vec3, sr: SenseReplan) -> Plan | None:
+    """Plan around sensed obstacles on a candidate map; commit it as a map update only when a path exists,
+    else keep the plan (the governor holds, and a blocked timeout returns or lands)."""
+    maps = f.parts.maps
+    candidate = maps.candidate(sr.obstacles)
+    plan = try_plan_from_here(f, goal, fs.Reason.PATH_BLOCKED, sr.detail, room_map=candidate, fail_ok=True)
+    if plan is None:
+        f.emit("sensing", f"no way around: waiting ({sr.detail})")
+        return None
+    maps.apply(sr.obstacles)
+    f.plan_versions[id(plan)] = maps.version
+    f.emit("command", f"map updated from sensing: {len(sr.obstacles)} obstacle(s)", obstacles=sr.obstacles)
+    return plan
