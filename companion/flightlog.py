@@ -19,7 +19,7 @@ from typing import Any
 
 log = logging.getLogger(__name__)
 
-EVENT_KINDS = ("state", "failsafe", "command", "link", "plan", "preflight", "summary", "error")
+EVENT_KINDS = ("state", "failsafe", "command", "link", "plan", "preflight", "summary", "error", "sensing")
 
 
 def flight_dir_name(map_name: str, place: str, when: _dt.datetime | None = None) -> str:

@@ -104,17 +104,26 @@ class PoseHistory:
 class ClockOffset:
     """Maps a remote clock (the flight controller's boot time) onto the local one.
 
-    The offset is the smallest ``local - remote`` seen: the sample with the least transport delay (clock
-    drift over a flight of minutes is far below the sensor's own latency and is not modelled).
+    The offset is the smallest ``local - remote`` seen over the last ``window_s`` of local time: the sample
+    with the least transport delay. The window lets the offset follow a remote clock that runs slower than
+    ours (a simulator behind real time on a loaded machine fell 5 s behind in a minute; with an all-time
+    minimum every scan then looked 5 s old).
     """
 
-    def __init__(self) -> None:
+    def __init__(self, window_s: float = 2.0) -> None:
         self.offset_s: float | None = None
+        self.window_s = window_s
+        self._recent: deque[tuple[float, float]] = deque()  # (local_s, offset), offsets increasing
 
     def observe(self, remote_s: float, local_s: float) -> None:
         d = local_s - remote_s
-        if self.offset_s is None or d < self.offset_s:
-            self.offset_s = d
+        recent = self._recent
+        while recent and recent[-1][1] >= d:
+            recent.pop()
+        recent.append((local_s, d))
+        while recent[0][0] < local_s - self.window_s:
+            recent.popleft()
+        self.offset_s = recent[0][1]
 
     def to_local(self, remote_s: float) -> float | None:
         return None if self.offset_s is None else remote_s + self.offset_s

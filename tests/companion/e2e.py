@@ -41,6 +41,8 @@ class Sample:
     position_m: tuple[float, float, float]
     armed: bool
     mode: int
+    boot_s: float = 0.0  # the SITL's time_boot_ms: its simulated time, the clock of the world's actors
+    velocity_m_s: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
 @dataclass
@@ -85,7 +87,8 @@ class Watcher:
                 self.ever_armed |= self.armed
                 self.custom_mode = msg.custom_mode
             elif kind == "LOCAL_POSITION_NED":
-                self.samples.append(Sample(now, (msg.y, msg.x, -msg.z), self.armed, self.custom_mode))
+                self.samples.append(Sample(now, (msg.y, msg.x, -msg.z), self.armed, self.custom_mode,
+                                           msg.time_boot_ms * 1e-3, (msg.vy, msg.vx, -msg.vz)))
             elif kind == "STATUSTEXT":
                 self.texts.append(f"{now:.2f} {msg.text}")
 
