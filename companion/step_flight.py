@@ -7,6 +7,7 @@ source is done and the vehicle is at the goal.
 from __future__ import annotations
 
 import math
+import threading
 
 import numpy as np
 
@@ -26,6 +27,7 @@ from companion.flight_context import (
 from companion.governed import GovernedSource
 from companion.interfaces import Plan
 from companion.mission_state import Leg, MissionState
+from companion.perception import Reaction
 from companion.planning import PlanningError
 from companion.setpoints import HoldSource, LineTrajectory, Source, TrajectorySource
 from companion.status import FailsafeStatus
@@ -216,17 +218,25 @@ def try_plan_from_here(f: Flight, goal: Vec3, reason: fs.Reason, detail: str, *,
         if float(np.linalg.norm(v)) < 0.15:
             break
         f.sleep(TICK_S)
-    start = f.position()
-    t0 = f.now()
-    try:
-        plan = parts.planner(room_map or parts.maps.room_map, start, goal, parts.cfg.planner, parts.maps.profile,
-                             replan=True)
-    except PlanningError as exc:
-        f.emit("plan", f"replanning failed: {exc}", feasible=False)
+    while True:
+        start = f.position()
+        t0 = f.now()
+        try:
+            plan, moved = run_planner(f, room_map or parts.maps.room_map, start, goal)
+        except PlanningError as exc:
+            failure: PlanningError | None = exc
+            plan, moved = None, False
+        else:
+            failure = None
+        if not moved:
+            break
+    if failure is not None:
+        f.emit("plan", f"replanning failed: {failure}", feasible=False)
         if fail_ok:
             f.set_failsafe(FailsafeStatus())
             return None
-        raise MissionAbort(fs.Reason.PLANNER_FAILURE, fs.Action.LAND, str(exc)) from None
+        raise MissionAbort(fs.Reason.PLANNER_FAILURE, fs.Action.LAND, str(failure)) from None
+    assert plan is not None
     elapsed = f.now() - t0
     f.recorder.replanned(elapsed)
     f.plan_versions[id(plan)] = parts.maps.version
@@ -235,6 +245,43 @@ def try_plan_from_here(f: Flight, goal: Vec3, reason: fs.Reason, detail: str, *,
     f.write_plan("replan", plan)
     f.set_failsafe(FailsafeStatus())
     return plan
+
+
+def run_planner(f: Flight, room_map: RoomMap, start: Vec3, goal: Vec3) -> tuple[Plan | None, bool]:
+    """Plan from ``start``; with sensing on, in a worker thread while the mission thread keeps ticking and
+    backs away from a person who comes at the vehicle (then the plan is stale: ``moved`` is True and the
+    plan None). Raises PlanningError."""
+    parts = f.parts
+
+    def call() -> Plan:
+        return parts.planner(room_map, start, goal, parts.cfg.planner, parts.maps.profile, replan=True)
+
+    if parts.sensing is None:
+        return call(), False
+    box: list[Plan | Exception] = []
+
+    def work() -> None:
+        try:
+            box.append(call())
+        except Exception as exc:  # handed to the mission thread below
+            box.append(exc)
+
+    worker = threading.Thread(target=work, name="replan", daemon=True)
+    worker.start()
+    moved = False
+    while worker.is_alive():
+        f.tick(Phase.HOLD)
+        d = f.decision
+        if d is not None and d.action is Reaction.RETREAT and d.setpoint_m is not None:
+            back_away(f, Retreat(d.setpoint_m, d.detail))
+            moved = True
+        worker.join(TICK_S)
+    result = box[0]
+    if moved:
+        return None, True
+    if isinstance(result, Exception):
+        raise result
+    return result, False
 
 
 def hover(f: Flight, place: str, goal: Vec3) -> None:

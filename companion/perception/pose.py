@@ -106,11 +106,12 @@ class ClockOffset:
 
     The offset is the smallest ``local - remote`` seen over the last ``window_s`` of local time: the sample
     with the least transport delay. The window lets the offset follow a remote clock that runs slower than
-    ours (a simulator behind real time on a loaded machine fell 5 s behind in a minute; with an all-time
-    minimum every scan then looked 5 s old).
+    ours (a simulator at 0.6x real time on a loaded machine fell 5 s behind in a minute; with an all-time
+    minimum every scan then looked 5 s old, and a 2 s window still made fresh scans look 0.8 s old). Over
+    0.5 s a 30 Hz stream gives 15 samples to find the least delayed one.
     """
 
-    def __init__(self, window_s: float = 2.0) -> None:
+    def __init__(self, window_s: float = 0.5) -> None:
         self.offset_s: float | None = None
         self.window_s = window_s
         self._recent: deque[tuple[float, float]] = deque()  # (local_s, offset), offsets increasing

@@ -239,6 +239,10 @@ class Flight:
         if self.watcher is not None:
             self.watcher.close()
             (self.tmp / "watcher-texts.txt").write_text("\n".join(self.watcher.texts) + "\n")
+            rows = [f"{s.t_s:.3f},{s.boot_s:.3f},{s.position_m[0]:.3f},{s.position_m[1]:.3f},{s.position_m[2]:.3f},"
+                    f"{s.velocity_m_s[0]:.3f},{s.velocity_m_s[1]:.3f},{int(s.armed)}" for s in self.watcher.samples]
+            (self.tmp / "watcher-samples.csv").write_text("t_s,boot_s,x_m,y_m,z_m,vx_m_s,vy_m_s,armed\n"
+                                                           + "\n".join(rows) + "\n")
 
 
 def assert_logs_intact(flight: Flight) -> None:

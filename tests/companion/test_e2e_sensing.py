@@ -26,7 +26,8 @@ pytestmark = [pytest.mark.sitl, pytest.mark.timeout(300)]
 @pytest.mark.parametrize("dialect", ["px4", "ardupilot"])
 def test_person_crossing_the_path_is_avoided_and_the_mission_completes(flight_factory, dialect):  # type: ignore[no-untyped-def]
     path = WORLDS / "apartment-crossing-fast.yaml"
-    f = flight_factory(APARTMENT, "--world", str(path), "--dialect", dialect, config=SENSING).start_sitl()
+    f = flight_factory(APARTMENT, "--world", str(path), "--sensor", "lidar360", "--dialect", dialect,
+                       config=SENSING).start_sitl()
     rc = f.fly("bedside", "--dialect", dialect, timeout_s=240)
     assert rc == 0, f.output()
     assert f.summary()["result"] == "completed"
