@@ -23,7 +23,18 @@ WORLDS = REPO_ROOT / "config" / "worlds"
 VEHICLE_CLEARANCE_M = 0.35  # vehicle radius 0.25 m + buffer 0.10 m
 PERSON_CLEARANCE_M = 0.5  # safety.person_clearance_m, the default
 TOWARD_M_S = 0.1  # the vehicle "moves toward" a person when it closes on them faster than this
-SENSING = {"sensing": {"enabled": True}, "setpoints": {"yaw": "path"}, "planner": {"iterations": 300}}
+# stale_s 1.0: on this shared CI machine the SITL runs behind real time (0.6-0.9x), so a scan mapped onto
+# the companion clock looks older than it is; the default 0.5 s made the vehicle creep on and off.
+SENSING = {"sensing": {"enabled": True, "stale_s": 1.0}, "setpoints": {"yaw": "path"},
+           "planner": {"iterations": 300}, "safety": {"max_replans": 6}}
+
+
+def config(**sections: dict[str, Any]) -> dict[str, Any]:
+    """SENSING with some keys changed (merged per section)."""
+    out = {k: dict(v) for k, v in SENSING.items()}
+    for section, values in sections.items():
+        out.setdefault(section, {}).update(values)
+    return out
 
 
 @dataclass(frozen=True)
@@ -71,3 +82,23 @@ def sensing_events(flight: Flight) -> list[dict[str, Any]]:
 
 def actions(flight: Flight) -> list[str]:
     return [e["action"] for e in sensing_events(flight)]
+
+
+def failsafe_reasons(flight: Flight) -> list[str]:
+    return [e["reason"] for e in flight.events() if e["kind"] == "failsafe" and "reason" in e and e.get("phase")]
+
+
+def wait_state(flight: Flight, states: tuple[str, ...], timeout_s: float) -> None:
+    """Until the companion's control socket reports one of ``states``."""
+    from companion.control import request
+    from tests.companion.e2e import wait_until
+
+    sock = str(flight.tmp / "control.sock")
+
+    def in_state() -> bool:
+        try:
+            return request(sock, {"cmd": "status"}, 2.0)["status"]["state"] in states  # type: ignore[no-any-return]
+        except OSError:
+            return False
+
+    wait_until(in_state, timeout_s, f"companion state {states}", period_s=0.05)

@@ -1,40 +1,126 @@
 """Sensing end-to-end: the real companion flies against sitl_sim with a world the map does not show.
 
 Each test reads as a checklist. Ground truth (where the SITL had each person) comes from the SITL's own
-world model at the simulated time of every watcher sample (tests/companion/sensing_e2e.py).
+world model at the simulated time of every watcher sample (tests/companion/sensing_e2e.py). People who come
+from the side need the 360 degree lidar (a forward camera does not see them: see the README's limits).
 """
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
+from tests.companion.e2e import wait_until
 from tests.companion.sensing_e2e import (
     APARTMENT,
     PERSON_CLEARANCE_M,
-    SENSING,
     VEHICLE_CLEARANCE_M,
     WORLDS,
     actions,
     approach,
     collisions,
+    config,
+    failsafe_reasons,
+    wait_state,
     world,
 )
 
 pytestmark = [pytest.mark.sitl, pytest.mark.timeout(300)]
 
 
-@pytest.mark.parametrize("dialect", ["px4", "ardupilot"])
-def test_person_crossing_the_path_is_avoided_and_the_mission_completes(flight_factory, dialect):  # type: ignore[no-untyped-def]
-    path = WORLDS / "apartment-crossing-fast.yaml"
-    f = flight_factory(APARTMENT, "--world", str(path), "--sensor", "lidar360", "--dialect", dialect,
-                       config=SENSING).start_sitl()
-    rc = f.fly("bedside", "--dialect", dialect, timeout_s=240)
-    assert rc == 0, f.output()
-    assert f.summary()["result"] == "completed"
-    assert collisions(f) == []
+def assert_kept_clear_of_people(f, path):  # type: ignore[no-untyped-def]
     a = approach(f, world(path, f))
     assert a.samples > 100
     assert a.min_surface_m >= VEHICLE_CLEARANCE_M, a
     assert a.min_surface_toward_m >= VEHICLE_CLEARANCE_M + PERSON_CLEARANCE_M, a
-    seen = set(actions(f))
-    assert seen & {"slow", "hold", "retreat"}, seen  # the person was in the way at least once
+
+
+@pytest.mark.parametrize("dialect", ["px4", "ardupilot"])
+def test_person_crossing_the_path_is_avoided_and_the_mission_completes(flight_factory, dialect):  # type: ignore[no-untyped-def]
+    path = WORLDS / "apartment-crossing-fast.yaml"
+    f = flight_factory(APARTMENT, "--world", str(path), "--sensor", "lidar360", "--dialect", dialect,
+                       config=config()).start_sitl()
+    rc = f.fly("bedside", "--dialect", dialect, timeout_s=240)
+    assert rc == 0, f.output()
+    assert f.summary()["result"] == "completed"
+    assert collisions(f) == []
+    assert_kept_clear_of_people(f, path)
+    assert set(actions(f)) & {"slow", "hold", "retreat"}  # the person was in the way at least once
+
+
+@pytest.mark.slow
+def test_person_in_the_doorway_for_a_while_is_waited_for(flight_factory):  # type: ignore[no-untyped-def]
+    path = WORLDS / "apartment-doorway-brief.yaml"
+    f = flight_factory(APARTMENT, "--world", str(path), config=config()).start_sitl()
+    rc = f.fly("bedside", timeout_s=240)
+    assert rc == 0, f.output()
+    assert f.summary()["result"] == "completed"
+    assert collisions(f) == []
+    assert "hold" in actions(f)  # it waited in front of the door
+    assert_kept_clear_of_people(f, path)
+
+
+def test_person_staying_in_the_doorway_sends_the_vehicle_back_to_the_dock(flight_factory):  # type: ignore[no-untyped-def]
+    path = WORLDS / "apartment-doorway-stays.yaml"
+    f = flight_factory(APARTMENT, "--world", str(path),
+                       config=config(sensing={"blocked_timeout_s": 6.0})).start_sitl()
+    rc = f.fly("bedside", timeout_s=240)
+    assert rc == 1, f.output()
+    s = f.summary()
+    assert s["result"] == "aborted" and s["exit_reason"].startswith("blocked"), s["exit_reason"]
+    assert "return_to_dock" in actions(f)
+    assert collisions(f) == []
+    dock = np.asarray(f.room_map.dock[:2])
+    wait_until(lambda: not f.watcher.armed, 30, "disarmed")
+    assert np.hypot(*(np.asarray(f.watcher.final().position_m[:2]) - dock)) < 0.5
+    assert_kept_clear_of_people(f, path)
+
+
+def test_unmapped_chair_on_the_path_is_replanned_around(flight_factory):  # type: ignore[no-untyped-def]
+    f = flight_factory(APARTMENT, "--world", str(WORLDS / "apartment-chair.yaml"), config=config()).start_sitl()
+    rc = f.fly("bedside", timeout_s=240)
+    assert rc == 0, f.output()
+    assert f.summary()["result"] == "completed"
+    assert "replan" in actions(f)
+    assert any(e["kind"] == "command" and "map updated from sensing" in e["message"] for e in f.events())
+    assert collisions(f) == []
+
+
+@pytest.mark.slow
+def test_person_walking_up_to_the_hovering_vehicle_is_backed_away_from(flight_factory):  # type: ignore[no-untyped-def]
+    path = WORLDS / "apartment-bedside-visitor.yaml"
+    f = flight_factory(APARTMENT, "--world", str(path), "--sensor", "lidar360",
+                       config=config(mission={"hover_s": 15.0})).start_sitl()
+    rc = f.fly("bedside", timeout_s=240)
+    assert collisions(f) == []
+    assert "retreat" in actions(f), actions(f)
+    assert rc == 0, f.output()
+    assert_kept_clear_of_people(f, path)
+
+
+@pytest.mark.parametrize("dialect", ["px4", "ardupilot"])
+def test_sensor_going_silent_mid_leg_holds_then_lands(flight_factory, dialect):  # type: ignore[no-untyped-def]
+    f = flight_factory(APARTMENT, "--world", str(WORLDS / "apartment-chair.yaml"), "--fault-control",
+                       "--dialect", dialect, config=config()).start_sitl()
+    f.start_companion("bedside", "--dialect", dialect)
+    wait_state(f, ("outbound",), timeout_s=120.0)
+    f.watcher.inject_fault("sensor:silent")
+    rc = f.wait(120)
+    assert rc == 1, f.output()
+    assert failsafe_reasons(f)[:1] == ["sensor_timeout"]
+    assert f.summary()["exit_reason"] == "sensor_timeout"
+    wait_until(lambda: not f.watcher.armed, 30, "disarmed")
+    assert f.watcher.final().position_m[2] < 0.1
+    assert collisions(f) == []
+
+
+@pytest.mark.slow
+def test_low_light_noisy_sensor_and_map_error_still_avoid_the_chair(flight_factory):  # type: ignore[no-untyped-def]
+    f = flight_factory(APARTMENT, "--world", str(WORLDS / "apartment-chair.yaml"), "--fault", "sensor:noisy,0.05",
+                       "--fault", "maperr:0.05,0.0",
+                       config=config(safety={"profile": "low-light"})).start_sitl()
+    rc = f.fly("bedside", timeout_s=280)
+    assert rc == 0, f.output()
+    assert f.summary()["result"] == "completed"
+    assert collisions(f) == []
+    assert "replan" in actions(f)
