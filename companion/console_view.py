@@ -206,6 +206,8 @@ def status_line(s: MissionStatus) -> str:
     parts.append(f"err {_num(s.tracking_error_m, '.2f', ' m')}")
     parts.append(f"bat {_num(v.battery_pct, '.0f', ' %')}")
     parts.append("link ok" if s.link.connected else "LINK LOST")
+    if s.sensing and not s.sensing.startswith("clear"):
+        parts.append(f"SENSING {s.sensing}")
     f = s.failsafe
     if f.reason:
         parts.append(f"FAILSAFE {f.reason} -> {f.action or '?'}"
@@ -242,7 +244,7 @@ def render(status: MissionStatus, room_map: RoomMap | None, planned_path: Sequen
         view = Group(
             topview.draw(room_map, inner_w, inner_h, planned_path=planned_path, track=track,
                          vehicle_m=pos, yaw_deg=att[2] if att is not None else None, target_m=target,
-                         vehicle_stale=stale),
+                         vehicle_stale=stale, returns_m=status.sensor_returns_m, people_m=status.people_m),
             topview.legend(),
         )
         sx, sy, _ = room_map.size_m

@@ -15,7 +15,7 @@ import logging
 import queue
 import threading
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -167,7 +167,8 @@ class Executor:
     def status(self) -> MissionStatus:
         """The MissionStatus now (never counts as mission progress for the watchdog)."""
         src = views.ViewSources(self.link, self.telemetry, self.streamer, self.dialect.name, self.profile)
-        return views.mission_status(src, self.board.now, self.room_map, self.map_path, self.clock.now(), self._t0)
+        status = views.mission_status(src, self.board.now, self.room_map, self.map_path, self.clock.now(), self._t0)
+        return status if self.sensing is None else views.with_sensing(status, self.sensing)
 
     def plan_view(self) -> dict[str, Any]:
         f = self.flight
@@ -221,6 +222,14 @@ class Executor:
             self.streamer.stop()
             return self._finish(f, MissionResult.ABORTED, EXIT_ABORTED, f"internal error: {type(exc).__name__}: {exc}")
 
+    def _write_sensing_log(self, f: Flight) -> None:
+        if self.sensing is None or f.log_dir is None:
+            return
+        try:
+            (Path(f.log_dir) / "sensing.csv").write_text(self.sensing.record.csv())
+        except OSError as exc:
+            self.events.emit("error", f"cannot write sensing.csv: {exc.strerror}")
+
     def _refuse(self, f: Flight, reason: str, code: int) -> Outcome:
         self.events.emit("error", f"refused: {reason}")
         self.streamer.stop()
@@ -249,6 +258,9 @@ class Executor:
             link=LinkSummary(loss_pct=lstats.loss_pct, errors=lstats.errors, signing=lstats.signing))
         summary = f.recorder.summary(end, map_name=self.room_map.name, map_path=self.map_path,
                                      place=self.board.now.target, dialect=self.dialect.name)
+        if self.sensing is not None:
+            summary = replace(summary, sensing=self.sensing.record.summary())
+            self._write_sensing_log(f)
         self.events.emit("summary", f"{result.value}: {reason}", result=result.value, exit_reason=reason,
                          flown_length_m=summary.flown_length_m)
         self.board.set(state, f"{result.value}: {reason}")

@@ -9,7 +9,7 @@ take their defaults).
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass, field, fields
+from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
 Vec3 = tuple[float, float, float]
@@ -45,6 +45,21 @@ class LinkSummary:
 
 
 @dataclass(frozen=True)
+class SensingSummary:
+    """Sensing over one flight: closest distances (m) and how often each reaction was entered."""
+
+    min_person_m: float | None = None  # vehicle centre to the nearest person-like surface, None: none seen
+    min_unmapped_m: float | None = None  # vehicle centre to the nearest unexplained return, None: none
+    holds: int = 0
+    slows: int = 0
+    creeps: int = 0
+    retreats: int = 0
+    replans: int = 0
+    scans: int = 0
+    forwarded: int = 0  # sensor messages of sensing.connect sent on to the flight controller
+
+
+@dataclass(frozen=True)
 class FlightSummary:
     result: MissionResult
     exit_reason: str
@@ -74,6 +89,7 @@ class FlightSummary:
     setpoints: SetpointSummary = field(default_factory=SetpointSummary)
     link: LinkSummary = field(default_factory=LinkSummary)
     final_state: str = ""
+    sensing: SensingSummary | None = None  # None: sensing off
 
     def to_dict(self) -> dict[str, Any]:
         """The ``summary.json`` object (keys as the flight log has always had them, plus the new ones)."""
@@ -109,6 +125,7 @@ class FlightSummary:
                           "interval_error_p99_ms": self.setpoints.interval_error_p99_ms},
             "link": {"loss_pct": self.link.loss_pct, "errors": self.link.errors, "signing": self.link.signing},
             "final_state": self.final_state,
+            "sensing": None if self.sensing is None else asdict(self.sensing),
         }
 
     @staticmethod
@@ -116,12 +133,14 @@ class FlightSummary:
         """Inverse of :meth:`to_dict`; raises ValueError for a ``result`` that is not a MissionResult."""
         names = {f.name for f in fields(FlightSummary)}
         plain = {k: v for k, v in data.items() if k in names and k not in (
-            "result", "landed_position_m", "replan_times_s", "failsafes", "failsafe_params", "setpoints", "link")}
+            "result", "landed_position_m", "replan_times_s", "failsafes", "failsafe_params", "setpoints", "link",
+            "sensing")}
         frame = data.get("frame") or {}
         origin = frame.get("origin_m")
         landed = data.get("landed_position_m")
         sp = data.get("setpoints") or {}
         ln = data.get("link") or {}
+        sensing = data.get("sensing")
         return FlightSummary(
             result=MissionResult(data["result"]),
             **{"exit_reason": "", "exit_code": 0, **plain},
@@ -135,6 +154,8 @@ class FlightSummary:
             setpoints=SetpointSummary(**{k: v for k, v in sp.items()
                                          if k in SetpointSummary.__dataclass_fields__}),
             link=LinkSummary(**{k: v for k, v in ln.items() if k in LinkSummary.__dataclass_fields__}),
+            sensing=None if not isinstance(sensing, dict) else SensingSummary(
+                **{k: v for k, v in sensing.items() if k in SensingSummary.__dataclass_fields__}),
         )
 
 

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from companion.config import SensingSettings
+from companion.flight_summary import SensingSummary
 from companion.flightlog import EventLog
 from companion.perception import Decision, Perception, Reaction, Track, as_map_update
 from mission.frames import FrameAlignment
@@ -59,6 +60,23 @@ class SenseRecord:
     min_unmapped_m: float = math.inf
     forwarded: int = 0
     scans: int = 0
+
+    def summary(self) -> SensingSummary:
+        c = self.counts
+        return SensingSummary(
+            min_person_m=round(self.min_person_m, 3) if math.isfinite(self.min_person_m) else None,
+            min_unmapped_m=round(self.min_unmapped_m, 3) if math.isfinite(self.min_unmapped_m) else None,
+            holds=c["hold"], slows=c["slow"], creeps=c["creep"], retreats=c["retreat"], replans=c["replan"],
+            scans=self.scans, forwarded=self.forwarded)
+
+    def csv(self) -> str:
+        """The per-tick flight log ``sensing.csv`` (distances in m, empty when nothing was seen)."""
+        rows = ["time_s,x_m,y_m,z_m,action,reason,speed_limit_m_s,nearest_person_m,nearest_unmapped_m,tracks"]
+        for s in self.samples:
+            rows.append(",".join([f"{s.time_s:.3f}", *(f"{c:.3f}" for c in s.position_m), s.action, s.reason,
+                                  _num(s.speed_limit_m_s), _num(s.nearest_person_m), _num(s.nearest_unmapped_m),
+                                  str(s.tracks)]))
+        return "\n".join(rows) + "\n"
 
     def add(self, s: SenseSample) -> None:
         self.samples.append(s)
@@ -162,6 +180,10 @@ class SensingRuntime:
                  if all(math.dist(o.center_xy_m, c) > SAME_OBSTACLE_M for c in self._added)]
         self._added.extend(o.center_xy_m for o in fresh)
         return as_map_update(tuple(fresh))
+
+
+def _num(x: float | None) -> str:
+    return "" if x is None or not math.isfinite(x) else f"{x:.3f}"
 
 
 def _finite(x: float) -> float | None:

@@ -61,6 +61,9 @@ class MissionStatus:
     clearance_m: float | None = None
     failsafe: FailsafeStatus = field(default_factory=FailsafeStatus)
     message: str = ""
+    sensing: str = ""  # the last sensing decision, "reason: detail" ("" when sensing is off)
+    sensor_returns_m: tuple[tuple[float, float], ...] = ()  # the last scan's returns (x, y), room frame
+    people_m: tuple[tuple[float, float, float], ...] = ()  # tracked person-like obstacles (x, y, radius)
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)

@@ -48,6 +48,7 @@ def summary_file_rows(s: dict[str, Any]) -> list[tuple[str, str]]:
         rows.append(("failsafes", ", ".join(names) if names else "none"))
     if isinstance(s.get("replans"), int):
         rows.append(("replans", str(s["replans"])))
+    rows.extend(sensing_rows(s.get("sensing")))
     frame = s.get("frame")
     if isinstance(frame, dict):
         try:
@@ -56,6 +57,20 @@ def summary_file_rows(s: dict[str, Any]) -> list[tuple[str, str]]:
         except (TypeError, ValueError):
             rows.append(("frame", str(frame)))
     return rows
+
+
+def sensing_rows(sensing: Any) -> list[tuple[str, str]]:
+    """The sensing rows of a summary (none when sensing was off)."""
+    if not isinstance(sensing, dict):
+        return []
+
+    def dist(key: str) -> str:
+        v = sensing.get(key)
+        return "none seen" if v is None else f"{float(v):.2f} m"
+
+    counts = ", ".join(f"{sensing.get(k, 0)} {k}" for k in ("holds", "slows", "creeps", "retreats", "replans"))
+    return [("closest person", dist("min_person_m")), ("closest unmapped", dist("min_unmapped_m")),
+            ("sensing", counts)]
 
 
 def summary_rows(record: FlightRecord) -> list[tuple[str, str]]:

@@ -7,6 +7,7 @@ north-south, which keeps the room's proportions. Layers, from the bottom:
 - obstacle footprints, filled: walls and tall furniture ``█``, mid-height furniture ``▓``, low furniture
   ``░`` (lighter: the vehicle may fly over it);
 - the planned path and the flown track as braille dots (2 x 4 dots per cell, square dots);
+- sensing: the last scan's returns as red braille dots, tracked people ``☻``;
 - places (dock ``⌂``, current target ``◎``) and the vehicle, an arrow pointing along its heading.
 """
 
@@ -33,6 +34,9 @@ TARGET_GLYPH = "◎"
 PLAN_COLOR = "cyan"
 TRACK_COLOR = "yellow"
 VEHICLE_COLOR = "bold bright_red"
+RETURN_COLOR = "red"
+PERSON_GLYPH = "☻"
+PERSON_COLOR = "bold orange1"
 
 _BRAILLE_BITS = ((0x01, 0x08), (0x02, 0x10), (0x04, 0x20), (0x40, 0x80))  # [dot row][dot col]
 
@@ -136,6 +140,16 @@ def polyline_dots(points: Sequence[Point3] | np.ndarray | None, grid: Grid) -> n
     return dots
 
 
+def point_dots(points: Sequence[Sequence[float]] | None, grid: Grid) -> np.ndarray:
+    """(4 * rows, 2 * cols) bool raster of single room points (x, y), e.g. sensor returns."""
+    dots = np.zeros((4 * grid.rows, 2 * grid.cols), dtype=bool)
+    for p in points or ():
+        d = grid.dot(float(p[0]), float(p[1]))
+        if d is not None:
+            dots[d] = True
+    return dots
+
+
 def braille_bits(dots: np.ndarray, row: int, col: int) -> int:
     block = dots[4 * row:4 * row + 4, 2 * col:2 * col + 2]
     bits = 0
@@ -164,15 +178,21 @@ def heading_arrow(yaw_deg: float | None) -> str:
 def draw(room_map: RoomMap, width: int, height: int, *, planned_path: Sequence[Point3] | None = None,
          track: Sequence[Point3] | None = None, vehicle_m: Point3 | None = None,
          yaw_deg: float | None = None, target_m: Point3 | None = None,
-         vehicle_stale: bool = False) -> Text:
-    """The room's top view as ``grid.rows`` lines of at most ``width`` cells (see module docstring)."""
+         vehicle_stale: bool = False, returns_m: Sequence[Sequence[float]] | None = None,
+         people_m: Sequence[Sequence[float]] | None = None) -> Text:
+    """The room's top view as ``grid.rows`` lines of at most ``width`` cells (see module docstring).
+    ``returns_m``: sensor returns (x, y); ``people_m``: tracked people (x, y, ...), room frame, m."""
     sx, sy, _ = room_map.size_m
     grid = Grid.fit(sx, sy, width, height)
     occ = occupancy(room_map, grid)
     plan_bits = braille_grid(polyline_dots(planned_path, grid))
     track_bits = braille_grid(polyline_dots(track, grid))
+    return_bits = braille_grid(point_dots(returns_m, grid))
 
     glyphs: dict[tuple[int, int], tuple[str, str]] = {}
+    for person in people_m or ():
+        if (c := grid.cell(float(person[0]), float(person[1]))) is not None:
+            glyphs[c] = (PERSON_GLYPH, PERSON_COLOR)
     dock = room_map.places.get("dock", room_map.start)
     if dock is not None and (c := grid.cell(dock[0], dock[1])) is not None:
         glyphs[c] = (DOCK_GLYPH, "bold green")
@@ -186,7 +206,7 @@ def draw(room_map: RoomMap, width: int, height: int, *, planned_path: Sequence[P
         run_chars: list[str] = []
         run_style = ""
         for col in range(grid.cols):
-            char, style = _cell(row, col, occ, glyphs, track_bits, plan_bits)
+            char, style = _cell(row, col, occ, glyphs, track_bits, plan_bits, return_bits)
             if style != run_style and run_chars:
                 text.append("".join(run_chars), Style.parse(run_style))
                 run_chars = []
@@ -200,13 +220,15 @@ def draw(room_map: RoomMap, width: int, height: int, *, planned_path: Sequence[P
 
 
 def _cell(row: int, col: int, occ: np.ndarray, glyphs: dict[tuple[int, int], tuple[str, str]],
-          track_bits: np.ndarray, plan_bits: np.ndarray) -> tuple[str, str]:
-    """The character and style of one cell: glyph, else braille path/track, else obstacle fill."""
+          track_bits: np.ndarray, plan_bits: np.ndarray, return_bits: np.ndarray | None = None) -> tuple[str, str]:
+    """The character and style of one cell: glyph, else sensor returns, else braille path/track, else fill."""
     cls = int(occ[row, col])
     bg = FILL_COLORS[cls]
     if (row, col) in glyphs:
         char, style = glyphs[(row, col)]
         return char, f"{style} on {bg}"
+    if return_bits is not None and int(return_bits[row, col]):
+        return chr(0x2800 + int(return_bits[row, col])), f"{RETURN_COLOR} on {bg}"
     t_bits, p_bits = int(track_bits[row, col]), int(plan_bits[row, col])
     if t_bits or p_bits:
         return chr(0x2800 + (t_bits | p_bits)), f"{TRACK_COLOR if t_bits else PLAN_COLOR} on {bg}"
@@ -218,7 +240,8 @@ def legend() -> Text:
     for char, style, label in ((FILL_CHARS[TALL], FILL_COLORS[TALL], "wall "), (FILL_CHARS[MID],
                                FILL_COLORS[MID], "mid "), (FILL_CHARS[LOW], FILL_COLORS[LOW], "low "),
                                ("⠒", PLAN_COLOR, "plan "), ("⠒", TRACK_COLOR, "flown "),
-                               ("→", VEHICLE_COLOR, "drone "), (DOCK_GLYPH, "bold green", "dock "),
+                               ("→", VEHICLE_COLOR, "drone "), ("⠒", RETURN_COLOR, "returns "),
+                               (PERSON_GLYPH, PERSON_COLOR, "person "), (DOCK_GLYPH, "bold green", "dock "),
                                (TARGET_GLYPH, "bold magenta", "target")):
         text.append(char, style)
         text.append(" " + label, "dim")

@@ -7,19 +7,21 @@ mission progress (only the mission thread's own loop refreshes the liveness that
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
 from companion.interfaces import Link, TelemetrySource
 from companion.mission_state import Board
+from companion.sensing import SensingRuntime
 from companion.setpoints import Streamer
 from companion.status import LinkStatus, MissionStatus, VehicleStatus
 from mission.roommap import RoomMap
 from mission.safety import SafetyProfile
 
 MAX_VIEW_POINTS = 500
+MAX_RETURNS = 144  # sensor returns in one status (a 72-bin scan, explained and unexplained)
 
 
 @dataclass(frozen=True)
@@ -74,3 +76,15 @@ def plan_view(map_path: str, planned_path: np.ndarray | None, track: Any) -> dic
             sub = np.vstack([sub, path[-1:]])
         pts = sub[:MAX_VIEW_POINTS].tolist()
     return {"ok": True, "map_path": map_path, "planned_path": pts, "track": [list(p) for p in track]}
+
+
+def with_sensing(status: MissionStatus, sensing: SensingRuntime) -> MissionStatus:
+    """The status with the last sensing decision, the last scan's returns and the tracked people."""
+    d = sensing.last
+    returns = sensing.returns_m()
+    step = max(1, int(math.ceil(len(returns) / MAX_RETURNS)))
+    people = tuple((round(t.position_xy_m[0], 2), round(t.position_xy_m[1], 2), round(t.radius_m, 2))
+                   for t in sensing.tracks() if t.kind.person_like)
+    return replace(status, sensing="" if d is None else f"{d.reason.value}: {d.detail}",
+                   sensor_returns_m=tuple((round(float(p[0]), 2), round(float(p[1]), 2)) for p in returns[::step]),
+                   people_m=people)

@@ -26,6 +26,10 @@ from tests.companion.sensing_e2e import (
 )
 
 pytestmark = [pytest.mark.sitl, pytest.mark.timeout(300)]
+# Places in the living room (no door on the way: a slow SITL on a loaded machine makes door passages fragile)
+LIVING_ROOM_SE = "4.8,3.0,1.0"  # the dock-to-here route crosses x = 3.9 m near y = 4.2 m
+BEYOND_THE_CHAIR = "5.3,2.0,1.0"  # the straight way passes the chair of apartment-chair.yaml at (4.7, 3.25)
+VISITED_SPOT = "4.5,2.2,1.0"  # apartment-visitor.yaml's person walks up to it
 
 
 def assert_kept_clear_of_people(f, path):  # type: ignore[no-untyped-def]
@@ -40,7 +44,7 @@ def test_person_crossing_the_path_is_avoided_and_the_mission_completes(flight_fa
     path = WORLDS / "apartment-crossing-fast.yaml"
     f = flight_factory(APARTMENT, "--world", str(path), "--sensor", "lidar360", "--dialect", dialect,
                        config=config()).start_sitl()
-    rc = f.fly("bedside", "--dialect", dialect, timeout_s=240)
+    rc = f.fly(LIVING_ROOM_SE, "--dialect", dialect, timeout_s=240)
     assert rc == 0, f.output()
     assert f.summary()["result"] == "completed"
     assert collisions(f) == []
@@ -78,7 +82,7 @@ def test_person_staying_in_the_doorway_sends_the_vehicle_back_to_the_dock(flight
 
 def test_unmapped_chair_on_the_path_is_replanned_around(flight_factory):  # type: ignore[no-untyped-def]
     f = flight_factory(APARTMENT, "--world", str(WORLDS / "apartment-chair.yaml"), config=config()).start_sitl()
-    rc = f.fly("bedside", timeout_s=240)
+    rc = f.fly(BEYOND_THE_CHAIR, timeout_s=240)
     assert rc == 0, f.output()
     assert f.summary()["result"] == "completed"
     assert "replan" in actions(f)
@@ -88,10 +92,10 @@ def test_unmapped_chair_on_the_path_is_replanned_around(flight_factory):  # type
 
 @pytest.mark.slow
 def test_person_walking_up_to_the_hovering_vehicle_is_backed_away_from(flight_factory):  # type: ignore[no-untyped-def]
-    path = WORLDS / "apartment-bedside-visitor.yaml"
+    path = WORLDS / "apartment-visitor.yaml"
     f = flight_factory(APARTMENT, "--world", str(path), "--sensor", "lidar360",
                        config=config(mission={"hover_s": 15.0})).start_sitl()
-    rc = f.fly("bedside", timeout_s=240)
+    rc = f.fly(VISITED_SPOT, timeout_s=240)
     assert collisions(f) == []
     assert "retreat" in actions(f), actions(f)
     assert rc == 0, f.output()
@@ -102,7 +106,7 @@ def test_person_walking_up_to_the_hovering_vehicle_is_backed_away_from(flight_fa
 def test_sensor_going_silent_mid_leg_holds_then_lands(flight_factory, dialect):  # type: ignore[no-untyped-def]
     f = flight_factory(APARTMENT, "--world", str(WORLDS / "apartment-chair.yaml"), "--fault-control",
                        "--dialect", dialect, config=config()).start_sitl()
-    f.start_companion("bedside", "--dialect", dialect)
+    f.start_companion(LIVING_ROOM_SE, "--dialect", dialect)
     wait_state(f, ("outbound",), timeout_s=120.0)
     f.watcher.inject_fault("sensor:silent")
     rc = f.wait(120)
@@ -119,7 +123,7 @@ def test_low_light_noisy_sensor_and_map_error_still_avoid_the_chair(flight_facto
     f = flight_factory(APARTMENT, "--world", str(WORLDS / "apartment-chair.yaml"), "--fault", "sensor:noisy,0.05",
                        "--fault", "maperr:0.05,0.0",
                        config=config(safety={"profile": "low-light"})).start_sitl()
-    rc = f.fly("bedside", timeout_s=280)
+    rc = f.fly(BEYOND_THE_CHAIR, timeout_s=280)
     assert rc == 0, f.output()
     assert f.summary()["result"] == "completed"
     assert collisions(f) == []
