@@ -72,6 +72,9 @@ class FlightRecord:
     setpoint_m: Series  # (N, 3)
     offboard: Series = field(default_factory=lambda: Series.empty(1))  # (N, 1): 1 in OFFBOARD/GUIDED
     warnings: list[str] = field(default_factory=list)
+    # sensing.csv (sensing on): (N, 2) nearest person, nearest unmapped return (m, nan: none), t_s from its
+    # first row (the companion's clock, not the tlog's)
+    sensing: Series = field(default_factory=lambda: Series.empty(2))
 
 
 
@@ -192,6 +195,31 @@ def read_tlog(path: Path, alignment: FrameAlignment) -> tuple[float | None, dict
     return t0, out
 
 
+def read_sensing_csv(path: Path, warnings: list[str]) -> Series:
+    """``sensing.csv`` -> Series of (nearest person, nearest unmapped) in m, nan where nothing was seen."""
+    if not path.is_file():
+        return Series.empty(2)
+    t: list[float] = []
+    rows: list[tuple[float, float]] = []
+    try:
+        lines = path.read_text().splitlines()
+    except OSError as exc:
+        warnings.append(f"sensing.csv: {exc.strerror}")
+        return Series.empty(2)
+    for n, line in enumerate(lines[1:], start=2):
+        cells = line.split(",")
+        try:
+            t.append(float(cells[0]))
+            rows.append(tuple(float(c) if c else math.nan for c in cells[7:9]))  # type: ignore[arg-type]
+        except (ValueError, IndexError):
+            warnings.append(f"sensing.csv: line {n}: not a sample row")
+            t = t[:len(rows)]
+    if not rows:
+        return Series.empty(2)
+    times = np.asarray(t, dtype=float)
+    return Series(times - times[0], np.asarray(rows, dtype=float).reshape(-1, 2))
+
+
 def load_flight(log_dir: str | Path) -> FlightRecord:
     """Read a flight folder. Raises ReportError when it is not one (missing, not a folder, no logs)."""
     d = Path(log_dir)
@@ -235,4 +263,4 @@ def load_flight(log_dir: str | Path) -> FlightRecord:
         battery=series.get("battery", Series.empty(2)),
         setpoint_m=series.get("setpoint_m", Series.empty(3)),
         offboard=series.get("offboard", Series.empty(1)),
-        warnings=warnings)
+        warnings=warnings, sensing=read_sensing_csv(d / "sensing.csv", warnings))

@@ -3,9 +3,10 @@
 :class:`GovernedSource` plays a planned trajectory through a time warp: its own trajectory time ``tau``
 advances at ``rate`` (0..1) times the clock, so the setpoint stays on the planned path, the commanded
 velocity is the planned one times ``rate`` (position and velocity consistent), and the speed along the path is
-``rate * |v_planned(tau)|``. A new limit never jumps: ``rate`` moves toward ``min(1, limit / |v_planned|)`` at
-most as fast as ``accel_m_s2`` allows (the perception governor's braking deceleration), so a HOLD (limit 0)
-is a smooth stop on the path and a GO after it a smooth start. Pure: time comes in as arguments; a lock makes
+``rate * |v_planned(tau)|``. A new limit never jumps: that speed moves toward ``min(|v_planned|, limit)`` by
+at most ``accel_m_s2`` (the perception governor's braking deceleration), so a HOLD (limit 0) is a smooth stop
+on the path and a GO after it a smooth start; where the plan itself speeds up under a limit, the rate falls
+so that the speed along the path stays at the limit. Pure: time comes in as arguments; a lock makes
 it safe to sample from the streamer thread while the mission thread changes the limit.
 """
 
@@ -17,8 +18,6 @@ import threading
 import numpy as np
 
 from companion.setpoints import RoomSetpoint, Trajectory, TrajectorySource, _finite_yaw, _vec
-
-MIN_SPEED_FOR_RATE_M_S = 0.2  # below this planned speed the rate limit uses this speed (start, end of a leg)
 
 
 class GovernedSource(TrajectorySource):
@@ -75,11 +74,13 @@ class GovernedSource(TrajectorySource):
             if self._tau_s >= self._duration():
                 break
             speed = self._planned_speed(self._tau_s)
-            target = 1.0 if self._limit_m_s == math.inf or speed < 1e-6 else min(1.0, self._limit_m_s / speed)
-            if self._limit_m_s <= 0.0:
-                target = 0.0
-            step = h * self.accel_m_s2 / max(speed, MIN_SPEED_FOR_RATE_M_S)
-            self._rate += float(np.clip(target - self._rate, -step, step))
+            if speed < 1e-6:  # the planned start (or a standstill): nothing to scale yet
+                self._rate = 1.0 if self._limit_m_s > 0.0 else 0.0
+            else:
+                u = self._rate * speed  # the speed along the path now
+                target = min(speed, self._limit_m_s)
+                u += float(np.clip(target - u, -self.accel_m_s2 * h, self.accel_m_s2 * h))
+                self._rate = min(1.0, max(0.0, u / speed))
             self._tau_s = min(self._duration(), self._tau_s + self._rate * h)
         self._t_s = t_s
 

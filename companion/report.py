@@ -10,6 +10,8 @@ flight's :class:`mission.frames.FrameAlignment` (``summary.json`` ``frame``), an
 - ``attitude.png``     roll, pitch and heading over time
 - ``tracking_error.png`` distance from the flown position to the setpoint in force at the same time
 - ``battery.png``      battery voltage and remaining charge
+- ``sensing.png``      (sensing on: ``sensing.csv`` in the folder) distance to the nearest person and to the
+  nearest unmapped return over time
 
 and prints the summary table. Parsing (:func:`load_flight`) and arithmetic (:func:`tracking_error`) are
 apart from drawing; only :func:`main` prints.
@@ -35,6 +37,7 @@ from companion.flight_record import (
 from companion.summary_table import print_summary, summary_rows
 
 PLOTS = ("path_3d.png", "path_top.png", "velocity.png", "attitude.png", "tracking_error.png", "battery.png")
+SENSING_PLOT = "sensing.png"  # in addition to PLOTS when the flight had sensing on
 
 __all__ = ["PLOTS", "FlightRecord", "ReportError", "Series", "alignment_from_summary", "event_times",
            "flight_tracking_error", "is_offboard", "load_flight", "main", "path_length_m", "read_tlog",

@@ -225,11 +225,29 @@ def plot_battery(record: FlightRecord, out: Path) -> Path:
     return _save(fig, out / "battery.png")
 
 
+def plot_sensing(record: FlightRecord, out: Path) -> Path:
+    """Distance from the vehicle centre to the nearest person and to the nearest unmapped return."""
+    fig, ax = plt.subplots(figsize=(10, 4))
+    s = record.sensing
+    ax.plot(s.t_s, s.values[:, 0], color="tab:orange", lw=1.2, label="nearest person (surface)")
+    ax.plot(s.t_s, s.values[:, 1], color="tab:gray", lw=1.0, label="nearest unmapped return")
+    ax.axhline(0.35, color="tab:red", lw=0.8, ls="--", label="vehicle clearance 0.35 m")
+    ax.set_xlabel("time [s] (from the first sensing tick)")
+    ax.set_ylabel("distance [m]")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="upper right", fontsize=8)
+    ax.set_title(_title(record, "sensing: distance to people and unmapped obstacles"))
+    return _save(fig, out / "sensing.png")
+
+
 def write_all(record: FlightRecord, room_map: RoomMap | None, out: Path) -> list[Path]:
-    """All six PNGs into ``out`` (which exists); returns their paths."""
-    return [plot_path_3d(record, room_map, out), plot_path_top(record, room_map, out),
-            plot_velocity(record, out), plot_attitude(record, out), plot_tracking_error(record, out),
-            plot_battery(record, out)]
+    """All PNGs into ``out`` (which exists): six, plus sensing.png when the flight had sensing on."""
+    paths = [plot_path_3d(record, room_map, out), plot_path_top(record, room_map, out),
+             plot_velocity(record, out), plot_attitude(record, out), plot_tracking_error(record, out),
+             plot_battery(record, out)]
+    if len(record.sensing):
+        paths.append(plot_sensing(record, out))
+    return paths
 
 
 def _title(record: FlightRecord, what: str) -> str:
