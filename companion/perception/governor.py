@@ -100,8 +100,15 @@ def free_distance_along(path_m: FloatArray, keepouts: list[Keepout], max_m: floa
     best, best_id = math.inf, 0
     for k in keepouts:
         d = segment_distance(pts, np.asarray(k.a_xy_m, float), np.asarray(k.b_xy_m, float))
-        # already inside a keep-out: moving out (or along at the same distance) is free, deeper is not
-        hit = np.flatnonzero(d < min(k.radius_m, float(d[0]) - INSIDE_SLACK_M if d[0] < k.radius_m else k.radius_m))
+        # already inside a keep-out: moving out (or along at the same distance) is free, deeper is not; for a
+        # swept (walking) keep-out, "deeper" also counts toward where the obstacle is now (following someone
+        # who walks away along their own line came within 0.76 m of them in the SITL)
+        inside = d[0] < k.radius_m
+        hit_mask = d < (float(d[0]) - INSIDE_SLACK_M if inside else k.radius_m)
+        if inside and k.a_xy_m != k.b_xy_m:
+            now = np.hypot(pts[:, 0] - k.a_xy_m[0], pts[:, 1] - k.a_xy_m[1])
+            hit_mask |= (now < k.radius_m) & (now < float(now[0]) - INSIDE_SLACK_M)
+        hit = np.flatnonzero(hit_mask)
         if len(hit) and s[hit[0]] < best:
             best, best_id = float(s[hit[0]]), k.track_id
     return FreeDistance(best, best_id)
