@@ -270,8 +270,9 @@ def run_planner(f: Flight, room_map: RoomMap, start: Vec3, goal: Vec3) -> tuple[
     worker.start()
     moved = False
     while worker.is_alive():
-        f.tick(Phase.HOLD)
-        d = f.decision
+        # sense only: no failsafe checks while planning (as before; the planner thread also slows the link
+        # reader, and a position that looked 1.2 s old once landed a healthy vehicle)
+        d = f.sense(f.snapshot(), Phase.HOLD)
         if d is not None and d.action is Reaction.RETREAT and d.setpoint_m is not None:
             back_away(f, Retreat(d.setpoint_m, d.detail))
             moved = True
