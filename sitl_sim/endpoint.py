@@ -271,6 +271,8 @@ class Endpoint:
             for msg_id in due:
                 if msg_id == tm.NAMED_VALUE_INT:
                     self.send(i, tm.rx_drop_counter(self.now_s, self.stats()["dropped_total"]))
+                    if self.commander.counters.proximity_received:
+                        self.send(i, tm.proximity_counter(self.now_s, self.commander.counters.proximity_received))
                     continue
                 msg = tm.build(msg_id, self.now_s, state, status, reported)
                 if msg is not None:
@@ -293,6 +295,7 @@ class Endpoint:
             "bad_setpoints": c.bad_setpoints,
             "bad_commands": c.bad_commands,
             "unsupported_commands": c.unsupported_commands,
+            "proximity_received": c.proximity_received,
             "params_rejected": self.commander.params.rejected,
             "setup_signing_refused": self._setup_signing_refused,
             "fault_texts_rejected": self.fault_texts_rejected,

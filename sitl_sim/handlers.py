@@ -62,6 +62,9 @@ def handle_message(c: Commander, msg: Msg, now_s: float, link: LinkSession) -> l
         if msg.get_srcSystem() != c.config.system_id or msg.type == MAV_TYPE_GCS:
             c.note_gcs_heartbeat(now_s, link)
         return []
+    if kind in ("OBSTACLE_DISTANCE", "DISTANCE_SENSOR"):
+        c.counters.proximity_received += 1  # PX4 / ArduPilot would feed their avoidance; counted here
+        return []
     if kind == "TIMESYNC":
         if msg.tc1 == 0:
             return [mavlink.MAVLink_timesync_message(int(now_s * 1e9), msg.ts1)]

@@ -63,4 +63,5 @@ class Counters:
     bad_setpoints: int = 0  # rejected SET_POSITION_TARGET_LOCAL_NED
     bad_commands: int = 0  # absurd command parameters (NaN, out of range)
     unsupported_commands: int = 0
+    proximity_received: int = 0  # OBSTACLE_DISTANCE / DISTANCE_SENSOR received (a companion forwarding its sensor)
     by_reason: dict[str, int] = field(default_factory=dict)

@@ -183,6 +183,11 @@ def statustext(severity: int, text: str) -> mavlink.MAVLink_message:
     return mavlink.MAVLink_statustext_message(severity, text.encode("utf-8", "replace")[:50])
 
 
+def proximity_counter(now_s: float, received: int) -> mavlink.MAVLink_message:
+    """NAMED_VALUE_INT "PRX_RX": OBSTACLE_DISTANCE and DISTANCE_SENSOR messages received so far."""
+    return mavlink.MAVLink_named_value_int_message(time_boot_ms(now_s), b"PRX_RX", int(received) & 0x7FFFFFFF)
+
+
 def rx_drop_counter(now_s: float, dropped: int) -> mavlink.MAVLink_message:
     """NAMED_VALUE_INT "RX_DROP": malformed, truncated, unsigned, foreign and rejected inputs so far."""
     return mavlink.MAVLink_named_value_int_message(time_boot_ms(now_s), b"RX_DROP", int(dropped) & 0x7FFFFFFF)

@@ -127,3 +127,33 @@ def test_low_light_noisy_sensor_and_map_error_still_avoid_the_chair(flight_facto
     assert f.summary()["result"] == "completed"
     assert collisions(f) == []
     assert "replan" in actions(f)
+
+
+def test_a_companion_side_sensor_is_used_and_forwarded_to_the_flight_controller(flight_factory, sitl_instance):  # type: ignore[no-untyped-def]
+    """sensing.connect: a depth-camera process sends OBSTACLE_DISTANCE to the companion, which sends every one of
+    them on to the flight controller, and none of the SITL's own sensor stream back to it (PRX_RX counts)."""
+    import time
+
+    from pymavlink import mavutil
+
+    port = 15600 + sitl_instance  # outside every range of tests/helpers/sitl.py
+    f = flight_factory(APARTMENT, "--sensor", "depth", "--fault-control",
+                       config=config(sensing={"connect": f"udpin:127.0.0.1:{port}"})).start_sitl()
+    counts: list[int] = []
+    f.watcher.conn.mav.set_callback(lambda m: counts.append(m.value)
+                                    if m.get_type() == "NAMED_VALUE_INT" and m.name == "PRX_RX" else None)
+    f.start_companion(LIVING_ROOM_SE)
+    wait_state(f, ("outbound", "hover", "return"), timeout_s=120.0)
+    camera = mavutil.mavlink_connection(f"udpout:127.0.0.1:{port}", source_system=1, source_component=158)
+    try:
+        sent = 30
+        for _ in range(sent):  # 2 m ahead in every bin: nothing the map does not explain is needed here
+            camera.mav.obstacle_distance_send(0, 2, [200] * 72, 0, 20, 800, 1.2083, -43.5, 12)
+            time.sleep(0.05)
+        wait_until(lambda: bool(counts) and counts[-1] >= sent, 20, "PRX_RX reaching the number sent")
+        time.sleep(2.5)  # two more PRX_RX reports: the count must not grow past what the camera sent
+        assert counts[-1] == sent, counts[-5:]
+    finally:
+        camera.close()
+    assert f.wait(200) == 0, f.output()
+    assert f.summary()["sensing"]["forwarded"] == sent
