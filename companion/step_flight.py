@@ -32,10 +32,12 @@ from companion.planning import PlanningError
 from companion.setpoints import HoldSource, LineTrajectory, Source, TrajectorySource
 from companion.status import FailsafeStatus
 from companion.step_sensing import act_on_decision
+from mission.errors import MapError
 from mission.roommap import RoomMap
 
 Vec3 = tuple[float, float, float]
 SETTLE_BEFORE_REPLAN_S = 1.5  # hold at most this long (until slower than 0.15 m/s) before replanning
+RETREAT_MOVE_S = 2.0  # a retreat of retreat_distance_m (1 m) is flown in about this long
 
 
 def follow(f: Flight, source: Source, goal: Vec3, *, phase: Phase, radius_m: float | None,
@@ -318,19 +320,19 @@ def leg_source(f: Flight, plan: Plan) -> TrajectorySource:
 
 
 def back_away(f: Flight, rt: Retreat) -> Vec3:
-    """Fly straight to the retreat setpoint at the current height, then hold until the retreat is over;
-    a new retreat (a setpoint elsewhere) re-targets. Returns where it holds."""
-    profile = f.parts.maps.profile
+    """Step the setpoint to the retreat point at the current height (the flight controller flies there at its
+    own speed and acceleration limits: the quickest way out of a person's way), then hold until the retreat
+    is over; a new retreat (a setpoint elsewhere) re-targets. Returns where it holds."""
+    resume_s = f.parts.cfg.sensing.perception.resume_clear_s
     while True:
         here = f.position()
         target = (rt.setpoint_m[0], rt.setpoint_m[1], here[2])
-        line = LineTrajectory(here, target, profile.v_max_m_s, profile.a_max_m_s2)
         f.set_state(MissionState.HOLDING, f"backing away ({rt.detail})")
         try:
-            follow(f, TrajectorySource(line, f.now(), f.yaw_rad), target, phase=Phase.HOLD, radius_m=None,
-                   retreating_to=target[:2])
             follow(f, HoldSource(target, f.yaw_rad), target, phase=Phase.HOLD, radius_m=None,
-                   duration_s=f.parts.cfg.sensing.perception.resume_clear_s, retreating_to=target[:2])
+                   duration_s=RETREAT_MOVE_S, retreating_to=target[:2])
+            follow(f, HoldSource(target, f.yaw_rad), target, phase=Phase.HOLD, radius_m=None,
+                   duration_s=resume_s, retreating_to=target[:2])
             return target
         except Retreat as again:
             rt = again
@@ -352,12 +354,20 @@ def sense_replan(f: Flight, goal: Vec3, sr: SenseReplan) -> Plan | None:
     """Plan around sensed obstacles on a candidate map; commit it as a map update only when a path exists,
     else keep the plan (the governor holds, and a blocked timeout returns or lands)."""
     maps = f.parts.maps
-    candidate = maps.candidate(sr.obstacles)
+    try:
+        candidate = maps.candidate(sr.obstacles)
+    except MapError as exc:  # e.g. the obstacle covers a place of the map: not a map we can fly on
+        f.emit("sensing", f"no way around: waiting ({sr.detail}; {exc})")
+        return None
     plan = try_plan_from_here(f, goal, fs.Reason.PATH_BLOCKED, sr.detail, room_map=candidate, fail_ok=True)
     if plan is None:
         f.emit("sensing", f"no way around: waiting ({sr.detail})")
         return None
-    maps.apply(sr.obstacles)
+    try:
+        maps.apply(sr.obstacles)
+    except MapError as exc:
+        f.emit("sensing", f"map update from sensing refused: {exc}")
+        return plan
     f.plan_versions[id(plan)] = maps.version
     f.emit("command", f"map updated from sensing: {len(sr.obstacles)} obstacle(s)", obstacles=sr.obstacles)
     return plan

@@ -18,7 +18,7 @@ from companion.governed import GovernedSource
 from companion.perception import Reaction
 from companion.setpoints import Source
 
-SAME_RETREAT_M = 0.3  # a new retreat setpoint this close to the one flown to is the same retreat
+SAME_RETREAT_M = 0.5  # a new retreat setpoint this close to the one flown to is the same retreat
 SPEED_ACTIONS = (Reaction.GO, Reaction.SLOW, Reaction.CREEP, Reaction.HOLD, Reaction.FAILSAFE)
 
 
