@@ -9,6 +9,7 @@ made on an older map.
 from __future__ import annotations
 
 import copy
+import math
 import threading
 from collections.abc import Sequence
 from pathlib import Path
@@ -38,12 +39,27 @@ class MapHolder:
             return self._map
 
     def candidate(self, obstacles: Sequence[Any]) -> RoomMap:
-        """The map ``apply`` would make, without making it current (to plan on before committing)."""
+        """The map :meth:`apply_sensed` would make, without making it current (to plan on before committing)."""
+        return parse_map(self._sensed_raw(obstacles), source=f"{self.map_path} (+sensed)", profile=self.profile)
+
+    def apply_sensed(self, obstacles: Sequence[Any]) -> RoomMap:
+        """Add sensed cylinders: places they cover are left out of the map (unreachable while the obstacle
+        stands there; the dock never is). Raises MapError like :meth:`apply`."""
+        new_raw = self._sensed_raw(obstacles)
+        new_map = parse_map(new_raw, source=f"{self.map_path} (+sensed)", profile=self.profile)
+        with self._lock:
+            self._map, self._raw = new_map, new_raw
+            self.version += 1
+        return new_map
+
+    def _sensed_raw(self, obstacles: Sequence[Any]) -> dict[str, Any]:
         with self._lock:
             raw = self._raw
         if raw is None:
             raw = self._reload()
-        return parse_map(updated_raw(raw, obstacles), source=f"{self.map_path} (+sensed)", profile=self.profile)
+        new_raw = updated_raw(raw, obstacles)
+        new_raw["places"] = uncovered_places(new_raw.get("places") or {}, obstacles, self.profile.clearance_m)
+        return new_raw
 
     def _reload(self) -> Any:
         try:
@@ -85,3 +101,15 @@ def updated_raw(raw: Any, obstacles: Sequence[Any]) -> dict[str, Any]:
         else:
             raise MapError("map_update", f"obstacles[{i}].index", "no such obstacle", index)
     return new_raw  # type: ignore[no-any-return]
+
+
+def uncovered_places(places: dict[str, Any], cylinders: Sequence[Any], clearance_m: float) -> dict[str, Any]:
+    """``places`` without those (other than the dock) within ``clearance_m`` of a cylinder's surface (pure)."""
+    out = {}
+    for name, p in places.items():
+        covered = any(isinstance(p, list | tuple) and len(p) >= 2
+                      and math.hypot(float(p[0]) - c["center"][0], float(p[1]) - c["center"][1])
+                      <= float(c["radius"]) + clearance_m for c in cylinders)
+        if name == "dock" or not covered:
+            out[name] = p
+    return out

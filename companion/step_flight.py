@@ -364,7 +364,7 @@ def sense_replan(f: Flight, goal: Vec3, sr: SenseReplan) -> Plan | None:
         f.emit("sensing", f"no way around: waiting ({sr.detail})")
         return None
     try:
-        maps.apply(sr.obstacles)
+        maps.apply_sensed(sr.obstacles)
     except MapError as exc:
         f.emit("sensing", f"map update from sensing refused: {exc}")
         return plan

@@ -199,3 +199,12 @@ def test_sensing_csv_reads_back(tmp_path):  # type: ignore[no-untyped-def]
     assert np.allclose(series.t_s, [0.0, 0.1])
     assert math.isnan(series.values[0, 0]) and series.values[1, 0] == pytest.approx(0.9)
     assert rec.summary().min_person_m == 0.9 and rec.summary().min_unmapped_m == 0.8
+
+
+def test_a_sensed_obstacle_leaves_out_the_places_it_covers_but_never_the_dock():
+    from companion.map_updates import uncovered_places
+
+    places = {"dock": [1.0, 2.0, 1.0], "armchair": [4.0, 6.0, 1.0], "far": [9.0, 1.0, 1.0]}
+    cyl = [{"shape": "cylinder", "center": [3.2, 5.2], "radius": 0.9, "height": 2.6, "base": 0.0},
+           {"shape": "cylinder", "center": [1.2, 2.0], "radius": 0.5, "height": 2.6, "base": 0.0}]
+    assert sorted(uncovered_places(places, cyl, 0.35)) == ["dock", "far"]
