@@ -134,6 +134,14 @@ class SensingRuntime:
             self.last = None
             self._added = []
 
+    def reset_reaction(self) -> None:
+        """Forget the hold/blocked history (the course changed: e.g. returning to the dock after a block)."""
+        from companion.perception import ReactionState
+
+        with self._lock:
+            if self.perception is not None:
+                self.perception.state = ReactionState()
+
     def has_scan(self) -> bool:
         with self._lock:
             return self.perception is not None and self.perception.last_scan_s is not None

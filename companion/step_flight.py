@@ -143,6 +143,8 @@ def fly_legs(f: Flight) -> None:
                 land_at(f, bl.land_at_m, bl.detail)
             f.emit("state", f"blocked: returning to the dock ({bl.detail})")
             f.sensing_abort = bl.detail
+            if f.parts.sensing is not None:
+                f.parts.sensing.reset_reaction()
             break
     here = f.position()
     if (f.parts.maps.version != f.plan_versions.get(id(back), 0) or target_goal != f.goal_m

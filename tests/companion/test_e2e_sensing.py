@@ -29,6 +29,9 @@ pytestmark = [pytest.mark.sitl, pytest.mark.timeout(300)]
 # Places in the living room (no door on the way: a slow SITL on a loaded machine makes door passages fragile)
 LIVING_ROOM_SE = "4.8,3.0,1.0"  # the dock-to-here route crosses x = 3.9 m near y = 4.2 m, passes (3.2, 5.2)
 VISITED_SPOT = "4.5,2.2,1.0"  # apartment-visitor.yaml's person walks up to it
+# With the nose turning along the path, a chair placed from scans taken during the turn (SITL behind real
+# time) looked as if it moved and was taken for a person; a 360 degree lidar needs no turning.
+FIXED_YAW = {"yaw": "fixed"}
 
 
 def assert_kept_clear_of_people(f, path):  # type: ignore[no-untyped-def]
@@ -80,7 +83,8 @@ def test_person_staying_in_the_doorway_sends_the_vehicle_back_to_the_dock(flight
 
 
 def test_unmapped_chair_on_the_path_is_replanned_around(flight_factory):  # type: ignore[no-untyped-def]
-    f = flight_factory(APARTMENT, "--world", str(WORLDS / "apartment-chair-open.yaml"), config=config()).start_sitl()
+    f = flight_factory(APARTMENT, "--world", str(WORLDS / "apartment-chair-open.yaml"), "--sensor", "lidar360",
+                       config=config(setpoints=FIXED_YAW)).start_sitl()
     rc = f.fly(LIVING_ROOM_SE, timeout_s=240)
     assert rc == 0, f.output()
     assert f.summary()["result"] == "completed"
@@ -103,8 +107,8 @@ def test_person_walking_up_to_the_hovering_vehicle_is_backed_away_from(flight_fa
 
 @pytest.mark.parametrize("dialect", ["px4", "ardupilot"])
 def test_sensor_going_silent_mid_leg_holds_then_lands(flight_factory, dialect):  # type: ignore[no-untyped-def]
-    f = flight_factory(APARTMENT, "--world", str(WORLDS / "apartment-chair-open.yaml"), "--fault-control",
-                       "--dialect", dialect, config=config()).start_sitl()
+    f = flight_factory(APARTMENT, "--world", str(WORLDS / "apartment-chair-open.yaml"), "--sensor", "lidar360",
+                       "--fault-control", "--dialect", dialect, config=config(setpoints=FIXED_YAW)).start_sitl()
     f.start_companion(LIVING_ROOM_SE, "--dialect", dialect)
     wait_state(f, ("outbound",), timeout_s=120.0)
     f.watcher.inject_fault("sensor:silent")
@@ -119,9 +123,9 @@ def test_sensor_going_silent_mid_leg_holds_then_lands(flight_factory, dialect): 
 
 @pytest.mark.slow
 def test_low_light_noisy_sensor_and_map_error_still_avoid_the_chair(flight_factory):  # type: ignore[no-untyped-def]
-    f = flight_factory(APARTMENT, "--world", str(WORLDS / "apartment-chair-open.yaml"), "--fault", "sensor:noisy,0.05",
-                       "--fault", "maperr:0.05,0.0",
-                       config=config(safety={"profile": "low-light"})).start_sitl()
+    f = flight_factory(APARTMENT, "--world", str(WORLDS / "apartment-chair-open.yaml"), "--sensor", "lidar360",
+                       "--fault", "sensor:noisy,0.05", "--fault", "maperr:0.05,0.0",
+                       config=config(safety={"profile": "low-light"}, setpoints=FIXED_YAW)).start_sitl()
     rc = f.fly(LIVING_ROOM_SE, timeout_s=280)
     assert rc == 0, f.output()
     assert f.summary()["result"] == "completed"
