@@ -32,6 +32,9 @@ VISITED_SPOT = "4.5,2.2,1.0"  # apartment-visitor.yaml's person walks up to it
 # With the nose turning along the path, a chair placed from scans taken during the turn (SITL behind real
 # time) looked as if it moved and was taken for a person; a 360 degree lidar needs no turning.
 FIXED_YAW = {"yaw": "fixed"}
+# A horizontal scan cannot tell a chair from a standing person, so the chair keeps the person clearance; with
+# the default 0.5 m its replan cylinder needs a 2.5 m wide way around, which this living room does not have.
+CHAIR_SAFETY = {"person_clearance_m": 0.2}
 
 
 def assert_kept_clear_of_people(f, path, *, toward: bool = True):  # type: ignore[no-untyped-def]
@@ -90,7 +93,7 @@ def test_person_staying_in_the_doorway_sends_the_vehicle_back_to_the_dock(flight
 
 def test_unmapped_chair_on_the_path_is_replanned_around(flight_factory):  # type: ignore[no-untyped-def]
     f = flight_factory(APARTMENT, "--world", str(WORLDS / "apartment-chair-open.yaml"), "--sensor", "lidar360",
-                       config=config(setpoints=FIXED_YAW)).start_sitl()
+                       config=config(setpoints=FIXED_YAW, safety=CHAIR_SAFETY)).start_sitl()
     rc = f.fly(LIVING_ROOM_SE, timeout_s=240)
     assert rc == 0, f.output()
     assert f.summary()["result"] == "completed"
@@ -117,6 +120,8 @@ def test_sensor_going_silent_mid_leg_holds_then_lands(flight_factory, dialect): 
                        "--fault-control", "--dialect", dialect, config=config(setpoints=FIXED_YAW)).start_sitl()
     f.start_companion(LIVING_ROOM_SE, "--dialect", dialect)
     wait_state(f, ("outbound",), timeout_s=120.0)
+    # past the sofa and the table: the landing that follows is on open floor
+    wait_until(lambda: bool(f.watcher.samples) and f.watcher.samples[-1].position_m[0] > 3.6, 60, "x > 3.6 m")
     f.watcher.inject_fault("sensor:silent")
     rc = f.wait(120)
     assert rc == 1, f.output()
@@ -131,7 +136,8 @@ def test_sensor_going_silent_mid_leg_holds_then_lands(flight_factory, dialect): 
 def test_low_light_noisy_sensor_and_map_error_still_avoid_the_chair(flight_factory):  # type: ignore[no-untyped-def]
     f = flight_factory(APARTMENT, "--world", str(WORLDS / "apartment-chair-open.yaml"), "--sensor", "lidar360",
                        "--fault", "sensor:noisy,0.05", "--fault", "maperr:0.05,0.0",
-                       config=config(safety={"profile": "low-light"}, setpoints=FIXED_YAW)).start_sitl()
+                       config=config(safety={"profile": "low-light", **CHAIR_SAFETY},
+                                     setpoints=FIXED_YAW)).start_sitl()
     rc = f.fly(LIVING_ROOM_SE, timeout_s=280)
     assert rc == 0, f.output()
     assert f.summary()["result"] == "completed"
