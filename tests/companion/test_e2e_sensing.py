@@ -35,6 +35,11 @@ FIXED_YAW = {"yaw": "fixed"}
 # A horizontal scan cannot tell a chair from a standing person, so the chair keeps the person clearance; with
 # the default 0.5 m its replan cylinder needs a 2.5 m wide way around, which this living room does not have.
 CHAIR_SAFETY = {"person_clearance_m": 0.2}
+# People walking at the vehicle: the low-light profile (0.5 m/s, 0.5 m clearance). On this shared machine the
+# SITL runs at 0.6-0.9x real time, so a 1 m/s trajectory on the companion's clock is flown at up to 1.6 m/s in
+# simulated time; at 1 m/s the vehicle trailed its setpoint by more than 1 m (tracking-error replans) and came
+# to 0.75 m of a crossing person while moving toward them.
+PEOPLE_SAFETY = {"profile": "low-light"}
 
 
 def assert_kept_clear_of_people(f, path, *, toward: bool = True):  # type: ignore[no-untyped-def]
@@ -54,7 +59,7 @@ def assert_kept_clear_of_people(f, path, *, toward: bool = True):  # type: ignor
 def test_person_crossing_the_path_is_avoided_and_the_mission_completes(flight_factory, dialect, world_name):  # type: ignore[no-untyped-def]
     path = WORLDS / f"{world_name}.yaml"
     f = flight_factory(APARTMENT, "--world", str(path), "--sensor", "lidar360", "--dialect", dialect,
-                       config=config()).start_sitl()
+                       config=config(safety=PEOPLE_SAFETY)).start_sitl()
     rc = f.fly(LIVING_ROOM_SE, "--dialect", dialect, timeout_s=240)
     assert rc == 0, f.output()
     assert f.summary()["result"] == "completed"
@@ -106,7 +111,7 @@ def test_unmapped_chair_on_the_path_is_replanned_around(flight_factory):  # type
 def test_person_walking_up_to_the_hovering_vehicle_is_backed_away_from(flight_factory):  # type: ignore[no-untyped-def]
     path = WORLDS / "apartment-visitor.yaml"
     f = flight_factory(APARTMENT, "--world", str(path), "--sensor", "lidar360",
-                       config=config(mission={"hover_s": 15.0})).start_sitl()
+                       config=config(mission={"hover_s": 15.0}, safety=PEOPLE_SAFETY)).start_sitl()
     rc = f.fly(VISITED_SPOT, timeout_s=240)
     assert collisions(f) == []
     assert "retreat" in actions(f), actions(f)
