@@ -21,6 +21,7 @@ from tests.companion.sensing_e2e import (
     collisions,
     config,
     failsafe_reasons,
+    require_sitl_real_time,
     wait_state,
     world,
 )
@@ -57,6 +58,7 @@ def test_person_crossing_the_path_is_avoided_and_the_mission_completes(flight_fa
     f = flight_factory(APARTMENT, "--world", str(path), "--sensor", "lidar360", "--dialect", dialect,
                        config=config()).start_sitl()
     rc = f.fly(LIVING_ROOM_SE, "--dialect", dialect, timeout_s=240)
+    require_sitl_real_time(f)
     assert rc == 0, f.output()
     assert f.summary()["result"] == "completed"
     assert collisions(f) == []
@@ -69,6 +71,7 @@ def test_person_in_the_doorway_for_a_while_is_waited_for(flight_factory):  # typ
     path = WORLDS / "apartment-doorway-brief.yaml"
     f = flight_factory(APARTMENT, "--world", str(path), config=config(sensing={"blocked_timeout_s": 60.0})).start_sitl()
     rc = f.fly("bedside", timeout_s=280)
+    require_sitl_real_time(f)
     assert rc == 0, f.output()
     assert f.summary()["result"] == "completed"
     assert collisions(f) == []
@@ -109,6 +112,7 @@ def test_person_walking_up_to_the_hovering_vehicle_is_backed_away_from(flight_fa
     f = flight_factory(APARTMENT, "--world", str(path), "--sensor", "lidar360",
                        config=config(mission={"hover_s": 15.0})).start_sitl()
     rc = f.fly(VISITED_SPOT, timeout_s=240)
+    require_sitl_real_time(f)
     assert collisions(f) == []
     assert "retreat" in actions(f), actions(f)
     assert rc == 0, f.output()
