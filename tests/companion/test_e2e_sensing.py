@@ -28,7 +28,8 @@ from tests.companion.sensing_e2e import (
 
 pytestmark = [pytest.mark.sitl, pytest.mark.timeout(300)]
 # Places in the living room (no door on the way: a slow SITL on a loaded machine makes door passages fragile)
-LIVING_ROOM_SE = "4.8,3.0,1.0"  # the dock-to-here route crosses x = 3.9 m near y = 4.2 m, passes the chair of apartment-chair-open.yaml at (3.9, 4.6)
+# the dock-to-here route crosses x = 3.9 m near y = 4.2 m and passes the chair of apartment-chair-open.yaml
+LIVING_ROOM_SE = "4.8,3.0,1.0"
 VISITED_SPOT = "3.5,2.2,1.0"  # apartment-visitor.yaml's person walks up to it (2.5 m from the door)
 # With the nose turning along the path, a chair placed from scans taken during the turn (SITL behind real
 # time) looked as if it moved and was taken for a person; a 360 degree lidar needs no turning.
