@@ -25,8 +25,8 @@ PERSON_CLEARANCE_M = 0.5  # safety.person_clearance_m, the default
 TOWARD_M_S = 0.1  # the vehicle "moves toward" a person when it closes on them faster than this
 # On this shared machine (2 cores, load 14) the SITL runs behind real time (0.6-0.9x): a scan mapped onto
 # the companion clock looks older than it is (the default stale_s 0.5 s made the vehicle creep on and off),
-# and the vehicle answers later than on an idle machine (with control_delay_s 0.2 s it stopped 0.2 m inside
-# a standing person's keep-out). The tests state those delays instead of hiding them.
+# and the vehicle answers later than on an idle machine (even with control_delay_s 0.4 s it stopped 0.56-0.63 m
+# from a standing person's surface, inside the 0.85 m keep-out). The tests state those delays.
 SENSING = {"sensing": {"enabled": True, "stale_s": 1.0, "control_delay_s": 0.4}, "setpoints": {"yaw": "path"},
            "planner": {"iterations": 300}, "safety": {"max_replans": 6}}
 
