@@ -16,7 +16,7 @@ import logging
 import queue
 import threading
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, cast
 
@@ -50,11 +50,13 @@ from companion.map_updates import MapHolder
 from companion.mission_state import AT_REST, MissionState, StateBoard
 from companion.planning import PlanningError, plan_leg
 from companion.recorder import Ending, EnergySource, FlightRecorder
+from companion.sensing import SensingRuntime
 from companion.setpoints import Streamer
 from companion.status import MissionStatus
 from companion.step_flight import arm_and_takeoff, fly_legs
 from companion.step_landing import handle_abort, land_at_dock
 from companion.step_preflight import align, check_before_arming, wait_armable
+from companion.step_sensing import sensing_ready
 from companion.supervisor import Liveness
 from mission.errors import MapError
 from mission.frames import FrameAlignment
@@ -78,6 +80,7 @@ STEPS: tuple[Step, ...] = (
     Step("preflight", check_before_arming),
     Step("wait_armable", wait_armable),
     Step("align", align),
+    Step("sensing_ready", sensing_ready),
     Step("arm_and_takeoff", arm_and_takeoff),
     Step("legs", fly_legs),
     Step("land_at_dock", land_at_dock),
@@ -119,10 +122,11 @@ class Executor:
         self.board = StateBoard(events, notify)
         self._energy = energy or (lambda: EnergyMeter(cfg.vehicle_model))  # the vehicle model, whole flight
         self._commands: queue.Queue[MissionCommand] = queue.Queue()
+        self.sensing = (SensingRuntime(cfg.sensing, self.profile, events, lambda: self.maps.room_map)
+                        if cfg.sensing.enabled else None)
         self.parts = Parts(cfg, VehicleActions(link, telemetry, dialect, clock, self.stop), telemetry,
                            self.streamer, self.maps, self.board, self._commands, events, clock,
-                           _with_vehicle(planner, cfg.vehicle_model),
-                           self.stop, self.liveness)
+                           _with_vehicle(planner, cfg.vehicle_model), self.stop, self.liveness, self.sensing)
         self.flight: Flight | None = None
         self._t0 = clock.now()
         self.ground = GroundTools(cfg, telemetry, self.maps, clock, events, self._flight_frame)
@@ -185,7 +189,8 @@ class Executor:
     def status(self) -> MissionStatus:
         """The MissionStatus now (never counts as mission progress for the watchdog)."""
         src = views.ViewSources(self.link, self.telemetry, self.streamer, self.dialect.name, self.profile)
-        return views.mission_status(src, self.board.now, self.room_map, self.map_path, self.clock.now(), self._t0)
+        status = views.mission_status(src, self.board.now, self.room_map, self.map_path, self.clock.now(), self._t0)
+        return status if self.sensing is None else views.with_sensing(status, self.sensing)
 
     def plan_view(self) -> dict[str, Any]:
         f = self.flight
@@ -215,6 +220,9 @@ class Executor:
             if f.operator_abort:
                 return self._finish(f, MissionResult.ABORTED, EXIT_ABORTED,
                                     "operator abort: returned to the dock and landed")
+            if f.sensing_abort is not None:
+                return self._finish(f, MissionResult.ABORTED, EXIT_ABORTED,
+                                    f"blocked: returned to the dock and landed ({f.sensing_abort})")
             if not f.recorder.arrived:
                 return self._finish(f, MissionResult.ABORTED, EXIT_ABORTED, "never reached the place")
             return self._finish(f, MissionResult.COMPLETED, EXIT_COMPLETED, "completed")
@@ -235,6 +243,14 @@ class Executor:
                 handle_abort(f, MissionAbort(None, fs.Action.LAND, f"internal error: {exc}"))
             self.streamer.stop()
             return self._finish(f, MissionResult.ABORTED, EXIT_ABORTED, f"internal error: {type(exc).__name__}: {exc}")
+
+    def _write_sensing_log(self, f: Flight) -> None:
+        if self.sensing is None or f.log_dir is None:
+            return
+        try:
+            (Path(f.log_dir) / "sensing.csv").write_text(self.sensing.record.csv())
+        except OSError as exc:
+            self.events.emit("error", f"cannot write sensing.csv: {exc.strerror}")
 
     def _refuse(self, f: Flight, reason: str, code: int) -> Outcome:
         self.events.emit("error", f"refused: {reason}")
@@ -264,6 +280,9 @@ class Executor:
             link=LinkSummary(loss_pct=lstats.loss_pct, errors=lstats.errors, signing=lstats.signing))
         summary = f.recorder.summary(end, map_name=self.room_map.name, map_path=self.map_path,
                                      place=self.board.now.target, dialect=self.dialect.name)
+        if self.sensing is not None:
+            summary = replace(summary, sensing=self.sensing.record.summary())
+            self._write_sensing_log(f)
         self.events.emit("summary", f"{result.value}: {reason}", result=result.value, exit_reason=reason,
                          flown_length_m=summary.flown_length_m)
         self.board.set(state, f"{result.value}: {reason}")

@@ -41,6 +41,8 @@ class Sample:
     position_m: tuple[float, float, float]
     armed: bool
     mode: int
+    boot_s: float = 0.0  # the SITL's time_boot_ms: its simulated time, the clock of the world's actors
+    velocity_m_s: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
 @dataclass
@@ -85,7 +87,8 @@ class Watcher:
                 self.ever_armed |= self.armed
                 self.custom_mode = msg.custom_mode
             elif kind == "LOCAL_POSITION_NED":
-                self.samples.append(Sample(now, (msg.y, msg.x, -msg.z), self.armed, self.custom_mode))
+                self.samples.append(Sample(now, (msg.y, msg.x, -msg.z), self.armed, self.custom_mode,
+                                           msg.time_boot_ms * 1e-3, (msg.vy, msg.vx, -msg.vz)))
             elif kind == "STATUSTEXT":
                 self.texts.append(f"{now:.2f} {msg.text}")
 
@@ -236,6 +239,10 @@ class Flight:
         if self.watcher is not None:
             self.watcher.close()
             (self.tmp / "watcher-texts.txt").write_text("\n".join(self.watcher.texts) + "\n")
+            rows = [f"{s.t_s:.3f},{s.boot_s:.3f},{s.position_m[0]:.3f},{s.position_m[1]:.3f},{s.position_m[2]:.3f},"
+                    f"{s.velocity_m_s[0]:.3f},{s.velocity_m_s[1]:.3f},{int(s.armed)}" for s in self.watcher.samples]
+            (self.tmp / "watcher-samples.csv").write_text("t_s,boot_s,x_m,y_m,z_m,vx_m_s,vy_m_s,armed\n"
+                                                           + "\n".join(rows) + "\n")
 
 
 def assert_logs_intact(flight: Flight) -> None:
