@@ -32,6 +32,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import struct
 import sys
 import time
 from dataclasses import asdict, dataclass
@@ -162,7 +163,7 @@ class Flight:
             "target": {"t_s": [], "p_ned_m": [], "v_ned_m_s": []},
             "sent": {"t_s": [], "p_ned_m": [], "v_ned_m_s": []},
             "truth": {"t_s": [], "p_ned_m": []}, "landed": {"t_s": [], "state": []},
-            "phases": {}, "statustexts": [],
+            "phases": {}, "statustexts": [], "params_set": {},
         }
         self._truth0: tuple[float, float, float] | None = None
         self.mode = (0, 0)
@@ -171,6 +172,7 @@ class Flight:
         self.position: np.ndarray | None = None
         self._next_sp = 0.0
         self.sp: tuple[np.ndarray, np.ndarray] | None = None
+        self.params_seen: dict[str, tuple[float, int]] = {}
         self.ap_time_s = 0.0
 
     def now(self) -> float:
@@ -229,6 +231,8 @@ class Flight:
             self.landed_state = int(msg.landed_state)
             r["landed"]["t_s"].append(now)
             r["landed"]["state"].append(self.landed_state)
+        elif name == "PARAM_VALUE":
+            self.params_seen[str(msg.param_id).rstrip("\x00")] = (float(msg.param_value), int(msg.param_type))
         elif name == "STATUSTEXT":
             r["statustexts"].append([round(now, 3), str(msg.text).rstrip("\x00")])
 
@@ -248,6 +252,27 @@ class Flight:
             if time.monotonic() > deadline:
                 raise SystemExit(f"autopilot_response: timed out waiting for {what}")
             self.pump(self.now() + 0.05)
+
+    def set_param(self, name: str, text: str) -> None:
+        """PARAM_SET with PX4's bytewise encoding: an integer literal is sent as INT32, anything else as
+        REAL32; the autopilot's PARAM_VALUE echo must confirm the value (else exit)."""
+        integer = "." not in text and "e" not in text.lower()
+        if integer:
+            wire = struct.unpack("<f", struct.pack("<i", int(text)))[0]
+            kind = mavlink.MAV_PARAM_TYPE_INT32
+        else:
+            wire, kind = float(text), mavlink.MAV_PARAM_TYPE_REAL32
+        for _ in range(10):
+            self.params_seen.pop(name, None)
+            self.conn.mav.param_set_send(1, 1, name.encode(), wire, kind)
+            self.pump(self.now() + 0.5)
+            if name in self.params_seen:
+                got = self.params_seen[name]
+                if got[1] != kind or got[0] != wire:
+                    raise SystemExit(f"autopilot_response: --param {name}={text}: the autopilot kept {got}")
+                self.rec["params_set"][name] = text
+                return
+        raise SystemExit(f"autopilot_response: --param {name}={text}: no PARAM_VALUE echo")
 
     def command(self, cmd: int, *params: float) -> None:
         p = list(params) + [0.0] * (7 - len(params))
@@ -279,9 +304,9 @@ class Flight:
         for msg_id, hz in STREAMS_HZ.items():
             self.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, float(msg_id), 1e6 / hz)
         for spec in a.param:
-            name, value = spec.split("=", 1)
-            self.conn.mav.param_set_send(1, 1, name.encode(), float(value), mavlink.MAV_PARAM_TYPE_REAL32)
-            self.pump(self.now() + 0.2)
+            self.set_param(*spec.split("=", 1))
+        if a.param:
+            self.pump(self.now() + a.param_wait)  # the estimator switches its sources
         self.wait("a position estimate", lambda: self.position is not None, 60)
         self.pump(self.now() + 1.0)
         assert self.position is not None
@@ -384,6 +409,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--rate", type=float, default=20.0, help="setpoint rate (Hz)")
     p.add_argument("--type-mask", type=int, default=Px4Dialect.setpoint_type_mask)
     p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE", help="PARAM_SET before flying")
+    p.add_argument("--param-wait", type=float, default=5.0, help="s to wait after setting --param")
     p.add_argument("--plot", type=Path, nargs="+", default=None, help="result JSON files to plot")
     p.add_argument("--png", type=Path, default=None)
     a = p.parse_args(argv)
