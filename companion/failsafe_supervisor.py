@@ -11,11 +11,12 @@ from __future__ import annotations
 import enum
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from companion import failsafe as fs
+from companion import tracking as trk
 from companion.config import Config
 from companion.flightlog import EventLog
 from companion.setpoints import RoomSetpoint, Source, TrajectorySource
@@ -108,10 +109,16 @@ class FailsafeSupervisor:
         self.events = events
         self.tripped: list[str] = []  # reason values, in order, one per logged trip
         self._last: tuple[tuple[fs.Reason, Phase], float] | None = None
+        self.tracking_tolerances = tracking_tolerances(cfg.safety.tracking_error_max_m)
+        self._tracking = trk.TrackingState()
+        self._tracking_key: tuple[Phase, int] | None = None
+        self.worst = TrackingWorst()
 
     def reset(self) -> None:
         self.tripped = []
         self._last = None
+        self._tracking, self._tracking_key = trk.TrackingState(), None
+        self.worst = TrackingWorst()
 
     def context(self, exp: Expectation, now_s: float, position_age_s: float = 0.0) -> fs.Context:
         """The failsafe context at ``now_s``. On a leg the reference is taken at the time the position was
@@ -155,10 +162,17 @@ class FailsafeSupervisor:
         unless ``log`` is False: the operator hold reports only what ends it)."""
         age_s = snap.age_s("LOCAL_POSITION_NED")  # beyond the telemetry timeout the stale check acts first
         ctx = self.context(exp, now_s, min(age_s, self.cfg.safety.telemetry_timeout_s) if math.isfinite(age_s) else 0.0)
-        reason = fs.check(snap, ctx)
+        judged = ctx.check_tracking and ctx.in_flight and has_target(snap, self.tracking_tolerances)
+        reason = fs.check(snap, ctx, JUDGED_CHAIN if judged else fs.CHAIN)
+        detail = None
+        if reason is None and judged:
+            fault = self._judge_tracking(snap, exp, ctx, now_s)
+            if fault is not None:
+                reason, detail = fs.Reason.TRACKING_ERROR, fault
         if reason is None:
             return None
-        verdict = Verdict(reason, fs.ACTIONS[reason], respond(reason, exp.phase), describe(reason, snap, ctx))
+        verdict = Verdict(reason, fs.ACTIONS[reason], respond(reason, exp.phase),
+                          detail or describe(reason, snap, ctx))
         key = (reason, exp.phase)
         if log and (self._last is None or self._last[0] != key or now_s - self._last[1] > REPEAT_EVENT_AFTER_S):
             self.events.emit("failsafe", f"{reason.value}: {verdict.detail} -> {verdict.action.value}",
@@ -166,6 +180,70 @@ class FailsafeSupervisor:
             self.tripped.append(reason.value)
             self._last = (key, now_s)
         return verdict
+
+
+    def _judge_tracking(self, snap: Snapshot, exp: Expectation, ctx: fs.Context, now_s: float) -> str | None:
+        """The tracking judgement against the autopilot's own target (:mod:`companion.tracking`): lag along
+        the track tolerated in proportion to the speed, cross-track and vertical error not; a detail line
+        when it faults, else None. Its state restarts with each phase and setpoint source."""
+        if ctx.setpoint_m is None or snap.position_m is None:
+            return None
+        key = (exp.phase, id(exp.source))
+        if key != self._tracking_key:
+            self._tracking, self._tracking_key = trk.TrackingState(), key
+        sample = trk.TrackingSample(
+            time_s=now_s, position_m=snap.position_m, velocity_m_s=snap.velocity_m_s or (0.0, 0.0, 0.0),
+            setpoint_m=ctx.setpoint_m, setpoint_velocity_m_s=ctx.setpoint_velocity_m_s or (0.0, 0.0, 0.0),
+            target_m=snap.target_position_m, target_velocity_m_s=snap.target_velocity_m_s,
+            target_age_s=snap.age_s("POSITION_TARGET_LOCAL_NED"))
+        self._tracking, fault, err = trk.judge_tracking(self._tracking, sample, self.tracking_tolerances)
+        self.worst = self.worst.add(err, exp.phase)
+        if fault is None:
+            return None
+        return (f"tracking {fault.value}: {err.along_m:+.2f} m along, {err.cross_m:.2f} m across, "
+                f"{err.vertical_m:+.2f} m vertical at {err.speed_m_s:.2f} m/s (target vs setpoint "
+                f"{err.mismatch_m:.2f} m)")
+
+
+# Without the plain distance check: the judgement against the autopilot's target replaces it.
+JUDGED_CHAIN = tuple(c for c in fs.CHAIN if c is not fs.tracking_error)
+
+
+def has_target(snap: Snapshot, tol: trk.TrackingTolerances) -> bool:
+    """The autopilot reports a fresh, finite position target (POSITION_TARGET_LOCAL_NED); autopilots
+    that send none keep the plain distance check against the companion's setpoint."""
+    t = snap.target_position_m
+    return (t is not None and all(math.isfinite(c) for c in t)
+            and snap.age_s("POSITION_TARGET_LOCAL_NED") <= tol.target_max_age_s)
+
+
+def tracking_tolerances(tracking_error_max_m: float) -> trk.TrackingTolerances:
+    """The judge's distance tolerances scaled by ``safety.tracking_error_max_m`` (1.0 m, the default, gives
+    :class:`companion.tracking.TrackingTolerances` unchanged; 0.5 halves every error distance; neither the times
+    nor the target-vs-setpoint mismatch, which is about the link, not the vehicle)."""
+    k = tracking_error_max_m / 1.0
+    d = trk.TrackingTolerances()
+    return replace(d, cross_track_max_m=d.cross_track_max_m * k, vertical_max_m=d.vertical_max_m * k,
+                   lag_base_m=d.lag_base_m * k, lead_max_m=d.lead_max_m * k, hold_max_m=d.hold_max_m * k)
+
+
+@dataclass(frozen=True)
+class TrackingWorst:
+    """The largest judged errors of a flight on its legs (m): lag (behind the target), lead, cross-track,
+    vertical; zero when the autopilot reported no target."""
+
+    lag_m: float = 0.0
+    lead_m: float = 0.0
+    cross_m: float = 0.0
+    vertical_m: float = 0.0
+    samples: int = 0
+
+    def add(self, err: trk.TrackingError, phase: Phase) -> TrackingWorst:
+        if phase is not Phase.LEG:
+            return self
+        return TrackingWorst(max(self.lag_m, err.along_m), max(self.lead_m, -err.along_m),
+                             max(self.cross_m, err.cross_m), max(self.vertical_m, abs(err.vertical_m)),
+                             self.samples + 1)
 
 
 def _vec3(p: np.ndarray) -> Vec3:

@@ -7,6 +7,7 @@ source is done and the vehicle is at the goal.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
@@ -15,12 +16,15 @@ from companion.failsafe_supervisor import Phase
 from companion.flight_context import TICK_S, Flight, MissionAbort, Replan, Retarget, ReturnHome
 from companion.interfaces import Plan
 from companion.mission_state import Leg, MissionState
-from companion.planning import PlanningError
+from companion.planning import PlanningError, escape_start
 from companion.setpoints import HoldSource, LineTrajectory, Source, TrajectorySource
 from companion.status import FailsafeStatus
+from companion.telemetry import Snapshot
+from companion.tracking import TakeoffSample, TakeoffState, TakeoffTolerances, TakeoffVerdict, judge_takeoff
 
 Vec3 = tuple[float, float, float]
 SETTLE_BEFORE_REPLAN_S = 1.5  # hold at most this long (until slower than 0.15 m/s) before replanning
+ESCAPE_SPEED_M_S = 0.2  # out of an obstacle's buffer before a replan
 
 
 def follow(f: Flight, source: Source, goal: Vec3, *, phase: Phase, radius_m: float | None,
@@ -78,7 +82,9 @@ def arm_and_takeoff(f: Flight) -> None:
         f.emit("command", f"mode {act.control_mode}")
         f.set_state(MissionState.TAKEOFF, f"taking off to {takeoff_to[2]:.2f} m")
         climb = LineTrajectory(ground, takeoff_to, cfg.mission.takeoff_speed_m_s, parts.maps.profile.a_max_m_s2)
-        follow(f, TrajectorySource(climb, f.now(), f.yaw_rad), takeoff_to, phase=Phase.TAKEOFF, radius_m=0.2)
+        source = TrajectorySource(climb, f.now(), f.yaw_rad)
+        follow(f, source, takeoff_to, phase=Phase.TAKEOFF, radius_m=None)
+        settle_takeoff(f, takeoff_to)
         return
     act.prepare_arm(cfg.mission.arm_deadline_s)
     act.arm(cfg.mission.arm_deadline_s)
@@ -98,6 +104,47 @@ def arm_and_takeoff(f: Flight) -> None:
     here = f.snapshot().position_m or takeoff_to
     streamer.start(HoldSource((here[0], here[1], takeoff_to[2]), f.yaw_rad))
     follow(f, HoldSource(takeoff_to, f.yaw_rad), takeoff_to, phase=Phase.TAKEOFF, radius_m=0.2)
+
+
+def settle_takeoff(f: Flight, goal: Vec3) -> None:
+    """After the climb: wait until the takeoff is done as judged by :func:`companion.tracking.judge_takeoff`
+    (in air, the estimate on the autopilot's own POSITION_TARGET_LOCAL_NED, or on ``goal`` when it sends
+    none, and settled) within ``mission.settle_deadline_s``; else abort and land. An autopilot that never
+    sent a target is judged as before: within 0.2 m of ``goal``."""
+    tol = replace(TakeoffTolerances(), deadline_s=f.parts.cfg.mission.settle_deadline_s)
+    state = TakeoffState(started_s=f.now())
+    while True:
+        snap = f.tick(Phase.TAKEOFF)
+        if snap.position_m is not None:
+            if snap.target_position_m is None:  # no target ever: the old radius check
+                if np.linalg.norm(np.subtract(snap.position_m, goal)) <= 0.2:
+                    return
+            else:
+                state = judge_takeoff(state, takeoff_sample(snap, goal, f.now()), tol)
+                if state.verdict is TakeoffVerdict.DONE:
+                    ref = state.reference_m or goal
+                    f.emit("state", f"takeoff done: {snap.position_m[2]:.2f} m, autopilot target "
+                           f"{ref[2]:.2f} m", position_m=list(snap.position_m), target_m=list(ref))
+                    return
+        if f.now() - state.started_s >= tol.deadline_s:
+            got = "no position" if snap.position_m is None else f"estimate {_fmt(snap.position_m)}"
+            ref = state.reference_m or goal
+            raise MissionAbort(fs.Reason.TRACKING_ERROR, fs.Action.LAND,
+                               f"takeoff: goal not reached ({got}, reference {_fmt(ref)}, {snap.landed_state})")
+        f.sleep(TICK_S)
+
+
+def takeoff_sample(snap: Snapshot, goal: Vec3, now_s: float) -> TakeoffSample:
+    """The judge's view of one snapshot: landed state UNKNOWN (no EXTENDED_SYS_STATE) counts as in air."""
+    assert snap.position_m is not None
+    return TakeoffSample(time_s=now_s, in_air=snap.in_air or snap.landed_state == "UNKNOWN",
+                         position_m=snap.position_m, velocity_m_s=snap.velocity_m_s or (0.0, 0.0, 0.0),
+                         goal_m=goal, target_m=snap.target_position_m,
+                         target_age_s=snap.age_s("POSITION_TARGET_LOCAL_NED"))
+
+
+def _fmt(p: Vec3) -> str:
+    return "(" + ", ".join(f"{c:.2f}" for c in p) + ")"
 
 
 def fly_legs(f: Flight) -> None:
@@ -173,7 +220,7 @@ def plan_from_here(f: Flight, goal: Vec3, reason: fs.Reason, detail: str) -> Pla
         if float(np.linalg.norm(v)) < 0.15:
             break
         f.sleep(TICK_S)
-    start = f.position()
+    start = escape_to_free(f, f.position())
     t0 = f.now()
     try:
         plan = parts.planner(parts.maps.room_map, start, goal, parts.cfg.planner, parts.maps.profile, replan=True)
@@ -188,6 +235,27 @@ def plan_from_here(f: Flight, goal: Vec3, reason: fs.Reason, detail: str) -> Pla
     f.write_plan("replan", plan)
     f.set_failsafe(FailsafeStatus())
     return plan
+
+
+def escape_to_free(f: Flight, here: Vec3) -> Vec3:
+    """Where a replan may start: ``here`` when the planner accepts it; else (the estimate drifted a few
+    centimetres into an obstacle's buffer) fly the short escape segment of
+    :func:`companion.planning.escape_start` at a walk and start from its end; abort and land when there
+    is none (the vehicle is within its radius of something)."""
+    parts = f.parts
+    try:
+        free = escape_start(parts.maps.room_map, here, parts.maps.profile)
+    except PlanningError as exc:
+        f.emit("plan", f"replanning failed: {exc}", feasible=False)
+        raise MissionAbort(fs.Reason.PLANNER_FAILURE, fs.Action.LAND, str(exc)) from None
+    if free == here:
+        return here
+    dist = float(np.linalg.norm(np.subtract(free, here)))
+    f.emit("plan", f"start {tuple(round(c, 2) for c in here)} is inside the clearance buffer: escaping "
+           f"{dist:.2f} m to {tuple(round(c, 2) for c in free)}", escape_m=dist)
+    line = LineTrajectory(here, free, ESCAPE_SPEED_M_S, parts.maps.profile.a_max_m_s2)
+    follow(f, TrajectorySource(line, f.now(), f.yaw_rad), free, phase=Phase.HOLD, radius_m=None)
+    return free
 
 
 def hover(f: Flight, place: str, goal: Vec3) -> None:

@@ -66,6 +66,7 @@ class Commander:
         self._battery_level = 0
         # offboard / GUIDED setpoint stream
         self._offboard_sp: Setpoint | None = None
+        self.active_setpoint: Setpoint | None = None  # what the vehicle was last told to track
         self._sp_last_s: float | None = None
         self._guided_target_s: float | None = None
         self._dll_lost = False
@@ -130,7 +131,8 @@ class Commander:
             armable=not self.armed and self.arming_denial(now_s) is None,
             position_valid=self.position_valid(now_s), landed_state=self.landed_state(),
             home_ned_m=home if self.position_valid(now_s) else None,  # type: ignore[arg-type]
-            battery_charge_state=1 + self._battery_level, drop_rate_comm=drop_rate_comm)
+            battery_charge_state=1 + self._battery_level, drop_rate_comm=drop_rate_comm,
+            target=self.active_setpoint if self.armed else None)
 
     def drain_broadcast(self) -> list[mavlink.MAVLink_message]:
         out, self._broadcast = self._broadcast, []
@@ -240,9 +242,10 @@ class Commander:
             self._took_off = True
         if self.mode == Mode.OFFBOARD and self._offboard_sp is not None and not isinstance(
                 self.task, TakeoffTask):
-            self.vehicle.set_setpoint(limit_velocity(self._offboard_sp, self.params, self.dialect))
+            self.active_setpoint = limit_velocity(self._offboard_sp, self.params, self.dialect)
+            self.vehicle.set_setpoint(self.active_setpoint)
             return
-        sp = self.task.update(dt, state.position_m)
+        sp = self.active_setpoint = self.task.update(dt, state.position_m)
         self.vehicle.set_setpoint(sp)
         if self.task.done(state.position_m):
             if isinstance(self.task, TakeoffTask):

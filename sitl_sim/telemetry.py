@@ -14,7 +14,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from mission.frames import FrameAlignment, quaternion_enu_flu_to_ned_frd
 
-from .types import VehicleState
+from .types import Setpoint, VehicleState
 
 _IDENTITY = FrameAlignment()
 
@@ -53,16 +53,19 @@ EXTENDED_SYS_STATE = mavlink.MAVLINK_MSG_ID_EXTENDED_SYS_STATE
 ALTITUDE = mavlink.MAVLINK_MSG_ID_ALTITUDE
 AUTOPILOT_VERSION = mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION
 NAMED_VALUE_INT = mavlink.MAVLINK_MSG_ID_NAMED_VALUE_INT  # "RX_DROP": inputs dropped so far (endpoint)
+POSITION_TARGET_LOCAL_NED = mavlink.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED  # the position controller's target
 
 # Default stream rates in Hz of simulated time, after PX4's mavlink "onboard" and "normal" modes
 # (ATTITUDE lowered from 100 to 50 Hz to keep the Python endpoint cheap).
 ONBOARD_RATES_HZ: dict[int, float] = {
     HEARTBEAT: 1.0, SYS_STATUS: 5.0, EXTENDED_SYS_STATE: 5.0, LOCAL_POSITION_NED: 30.0, ATTITUDE: 50.0,
     ATTITUDE_QUATERNION: 50.0, HOME_POSITION: 0.5, BATTERY_STATUS: 0.5, ALTITUDE: 10.0, NAMED_VALUE_INT: 1.0,
+    POSITION_TARGET_LOCAL_NED: 10.0,
 }
 NORMAL_RATES_HZ: dict[int, float] = {
     HEARTBEAT: 1.0, SYS_STATUS: 1.0, EXTENDED_SYS_STATE: 1.0, LOCAL_POSITION_NED: 1.0, ATTITUDE: 15.0,
     ATTITUDE_QUATERNION: 10.0, HOME_POSITION: 0.5, BATTERY_STATUS: 0.5, ALTITUDE: 1.0, NAMED_VALUE_INT: 1.0,
+    POSITION_TARGET_LOCAL_NED: 1.5,
 }
 ARDUPILOT_RATES_HZ: dict[int, float] = {HEARTBEAT: 1.0}
 # ArduPilot REQUEST_DATA_STREAM groups (MAV_DATA_STREAM_*) -> messages we can stream.
@@ -90,6 +93,7 @@ class FlightStatus:
     home_ned_m: tuple[float, float, float] | None
     battery_charge_state: int = 1  # MAV_BATTERY_CHARGE_STATE: 1 OK, 2 LOW, 3 CRITICAL
     drop_rate_comm: int = 0  # centi-percent
+    target: Setpoint | None = None  # what the position controller tracks now (room frame), None when idle
 
 
 def time_boot_ms(now_s: float) -> int:
@@ -178,6 +182,38 @@ def altitude(now_s: float, position_m: np.ndarray, home_ned_m: tuple[float, floa
     return mavlink.MAVLink_altitude_message(int(now_s * 1e6), up, up, up, up - home_up, math.nan, up)
 
 
+# POSITION_TARGET_TYPEMASK bits: x y z, vx vy vz, ax ay az, (force), yaw, yaw rate
+_IGNORE_POSITION, _IGNORE_VELOCITY, _IGNORE_ACCEL = 0x7, 0x38, 0x1C0
+_IGNORE_YAW, _IGNORE_YAW_RATE = 0x400, 0x800
+
+
+def position_target_local_ned(now_s: float, target: Setpoint) -> mavlink.MAVLink_message:
+    """POSITION_TARGET_LOCAL_NED of the position controller's target, as PX4 streams its
+    vehicle_local_position_setpoint: uncontrolled fields NaN and flagged ignored in the type mask."""
+    mask = 0
+    parts: list[float] = []
+    for vec, bits, convert in ((target.position_m, _IGNORE_POSITION, _IDENTITY.room_to_local_ned),
+                               (target.velocity_m_s, _IGNORE_VELOCITY, _IDENTITY.room_vector_to_ned),
+                               (target.acceleration_m_s2, _IGNORE_ACCEL, _IDENTITY.room_vector_to_ned)):
+        if vec is None:
+            mask |= bits
+            parts += [math.nan] * 3
+        else:
+            parts += [float(c) for c in convert(np.asarray(vec, dtype=float))]
+    yaw = math.nan
+    if target.yaw_rad is None:
+        mask |= _IGNORE_YAW
+    else:
+        yaw = _IDENTITY.room_yaw_to_ned(target.yaw_rad)
+    yaw_rate = math.nan
+    if target.yaw_rate_rad_s is None:
+        mask |= _IGNORE_YAW_RATE
+    else:
+        yaw_rate = -float(target.yaw_rate_rad_s)  # ENU counter-clockwise -> NED clockwise
+    return mavlink.MAVLink_position_target_local_ned_message(time_boot_ms(now_s), mavlink.MAV_FRAME_LOCAL_NED,
+                                                             mask, *parts, yaw, yaw_rate)
+
+
 def statustext(severity: int, text: str) -> mavlink.MAVLink_message:
     """STATUSTEXT (severity MAV_SEVERITY_*, text truncated to 50 bytes)."""
     return mavlink.MAVLink_statustext_message(severity, text.encode("utf-8", "replace")[:50])
@@ -221,6 +257,8 @@ def build(msg_id: int, now_s: float, state: VehicleState, status: FlightStatus,
         return altitude(now_s, pos, status.home_ned_m) if status.position_valid else None
     if msg_id == AUTOPILOT_VERSION:
         return autopilot_version(status.autopilot_id)
+    if msg_id == POSITION_TARGET_LOCAL_NED:
+        return position_target_local_ned(now_s, status.target) if status.target is not None else None
     return None
 
 
