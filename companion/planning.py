@@ -118,7 +118,7 @@ def straight_line_plan(room_map: Any, start_m: Vec3, goal_m: Vec3, profile: Safe
                         energy_j_per_m * traj.length_m, time.perf_counter() - t0)
 
 
-ESCAPE_MAX_M = 0.35  # the farthest a replan start is moved out of the inflated geometry
+ESCAPE_MAX_M = 0.5  # the farthest a replan start is moved out of the inflated geometry
 ESCAPE_MARGIN_M = 0.03  # how far inside the allowed space the moved start lies
 
 
@@ -133,32 +133,34 @@ def _directions(n: int = 200) -> np.ndarray:
 
 def escape_start(room_map: Any, start_m: Vec3, profile: SafetyProfile, *, max_escape_m: float = ESCAPE_MAX_M,
                  step_m: float = 0.01) -> Vec3:
-    """The nearest point at least ``ESCAPE_MARGIN_M`` inside the allowed space (clearance margin of
-    ``profile``) reachable from ``start_m`` by a straight segment that the vehicle's body (``profile``'s
-    vehicle radius, no buffer, no floor height) never leaves; ``start_m`` itself when it is allowed.
+    """Where a replan can start: ``start_m`` when it is in the allowed space of ``profile``, else the
+    nearest point ``ESCAPE_MARGIN_M`` inside it, reached by a straight segment that never comes closer to
+    the un-inflated geometry (obstacle surfaces, walls, ceiling, floor, the vehicle's radius around its
+    centre, no buffer) than the start already is.
 
-    A replan after the estimate drifted toward an obstacle often starts a few centimetres inside the
-    buffer, which the planner refuses; the vehicle is not touching anything there, so a short escape
-    segment, checked against the un-inflated geometry, brings it back to where a plan can start. Raises
-    :class:`PlanningError` when the start is inside the body's geometry (a collision) or no free point
-    lies within ``max_escape_m``. Metres, room frame; pure.
+    A replan after the estimate drifted toward an obstacle (or the vehicle coasted on after a hold) starts
+    inside the buffer, or even within the vehicle's radius of a surface according to the estimate, which
+    the planner refuses; moving straight away from it is the safest thing the vehicle can do. Raises
+    :class:`PlanningError` when the start lies inside an obstacle or outside the room (the estimate says
+    it collided) or no such point lies within ``max_escape_m``. Metres, room frame; pure.
     """
     p = np.asarray(start_m, dtype=float)
     if float(room_map.clearance_margin(p[None, :], profile)[0]) >= 0.0:
         return start_m
+    solid = replace(profile, vehicle_radius_m=0.0, buffer_m=0.0, floor_m=0.0)
+    if float(room_map.clearance_margin(p[None, :], solid)[0]) < 0.0:
+        raise PlanningError(f"the start {_fmt(start_m)} is inside an obstacle or outside the room")
     body = replace(profile, buffer_m=0.0, floor_m=0.0)
-    if float(room_map.clearance_margin(p[None, :], body)[0]) < 0.0:
-        raise PlanningError(f"the start {_fmt(start_m)} is within the vehicle's radius of an obstacle or wall")
+    floor_body = min(0.0, float(room_map.clearance_margin(p[None, :], body)[0])) - 1e-9
     dirs = _directions()
-    dists = np.arange(step_m, max_escape_m + step_m / 2, step_m)
-    for d in dists:
+    for d in np.arange(step_m, max_escape_m + step_m / 2, step_m):
         cand = p + d * dirs
         margin = room_map.clearance_margin(cand, profile)
         for k in np.argsort(-margin):
             if margin[k] < ESCAPE_MARGIN_M:
                 break
             seg = p + np.linspace(0.0, d, max(2, int(np.ceil(d / step_m)) + 1))[:, None] * dirs[k]
-            if float(np.min(room_map.clearance_margin(seg, body))) >= 0.0:
+            if float(np.min(room_map.clearance_margin(seg, body))) >= floor_body:
                 q = cand[k]
                 return (float(q[0]), float(q[1]), float(q[2]))
     raise PlanningError(f"no free point within {max_escape_m:.2f} m of the start {_fmt(start_m)}")

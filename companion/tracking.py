@@ -43,8 +43,8 @@ class TakeoffTolerances:
     """
 
     height_tolerance_m: float = 0.20
-    horizontal_tolerance_m: float = 0.30
-    speed_max_m_s: float = 0.20
+    horizontal_tolerance_m: float = 0.45  # PX4 SIH's estimate wanders 0.2-0.45 m while it hovers
+    speed_max_m_s: float = 0.50  # and its velocity estimate reads 0.2-0.45 m/s hovering
     dwell_s: float = 1.0
     target_mismatch_m: float = 0.30
     target_max_age_s: float = 0.5

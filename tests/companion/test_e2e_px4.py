@@ -60,3 +60,70 @@ def test_paper_start_goal_start(flight_factory, room):  # type: ignore[no-untype
     rc = f.fly("goal", timeout_s=200)
     assert rc == 0, f.output()
     check_mission(f, f.room_map.goal, f.room_map.dock)
+
+
+# --------------------------------------------------------------------------------- the PX4-like mode
+
+def px4_sih_safety() -> dict:  # type: ignore[type-arg]
+    """The safety section the companion flies PX4 SIH with (config/companion-px4-sih.yaml)."""
+    import yaml
+
+    return dict(yaml.safe_load((REPO_ROOT / "config" / "companion-px4-sih.yaml").read_text())["safety"])
+
+
+def judged_events(flight):  # type: ignore[no-untyped-def]
+    return [e for e in flight.events() if e["kind"] == "state" and e["message"].startswith("takeoff done")]
+
+
+def test_apartment_with_the_px4_sih_realism(flight_factory):  # type: ignore[no-untyped-def]
+    """The apartment mission against `--realism px4-sih` (a drifting estimate, a lagging response) with the
+    PX4 SIH settings: it completes; the takeoff was judged against the autopilot's own target, and the
+    estimate still kept out of the map's normal margin."""
+    f = flight_factory(ROOMS / "apartment.yaml", "--realism", "px4-sih", "--seed", "2",
+                       config={"safety": px4_sih_safety()}).start_sitl()
+    rc = f.fly("armchair", timeout_s=200)
+    assert rc == 0, f.output()
+    s = f.summary()
+    assert s["result"] == "completed" and s["arrived"] is True
+    done = judged_events(f)
+    assert len(done) == 1 and abs(done[0]["target_m"][2] - f.room_map.dock[2]) < 0.05, done
+    w = f.watcher
+    wait_until(lambda: not w.armed and w.ever_armed, 10, "the watcher to see the disarm")
+    assert w.min_margin_m(f.room_map) >= -0.05, "flew into the clearance margin"
+    assert w.closest_approach_m(f.room_map.places["armchair"]) <= 0.3
+    end = np.asarray(w.final().position_m)
+    assert np.linalg.norm(end[:2] - np.asarray(f.room_map.dock[:2])) <= 0.6, f"landed at {end}"
+    assert not any("collision" in t.lower() for t in w.texts), w.texts
+    assert_logs_intact(f)
+
+
+def test_a_gust_is_caught_through_the_px4_sih_realism(flight_factory):  # type: ignore[no-untyped-def]
+    """The same wind gust as the failsafe suite, with the realism's drift and lag and the default tracking
+    tolerance: the lag-tolerant judge (or the breach prediction) still catches the push, the companion
+    replans and completes."""
+    from companion.control import request
+
+    f = flight_factory(ROOMS / "apartment.yaml", "--realism", "px4-sih", "--seed", "2", "--fault-control",
+                       config={"safety": px4_sih_safety()}).start_sitl()
+    f.start_companion("armchair")
+    sock = str(f.tmp / "control.sock")
+
+    def outbound() -> bool:
+        try:
+            return request(sock, {"cmd": "status"}, 2.0)["status"]["state"] == "outbound"
+        except OSError:
+            return False
+
+    wait_until(outbound, 90, "the outbound leg", period_s=0.05)
+    f.watcher.inject_fault("gust:0,-25,0@0+2")
+    rc = f.wait(170)
+    trips = [e for e in f.events() if e["kind"] == "failsafe" and e.get("phase") == "leg"]
+    assert trips, f"no failsafe tripped: {f.output()}"
+    assert {e["reason"] for e in trips} & {"tracking_error", "predicted_breach"}, trips
+    for e in trips:  # a tracking trip is the judge's, with its along / across split
+        if e["reason"] == "tracking_error":
+            assert "across" in e["message"], e
+    assert rc == 0, f.output()
+    assert any(e["kind"] == "plan" and "replanned" in e["message"] for e in f.events())
+    assert f.watcher.min_margin_m(f.room_map) >= -0.1
+    assert_logs_intact(f)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from companion import failsafe as fs
 from companion.clock import ManualClock
@@ -44,3 +45,60 @@ def test_regression_a_late_position_is_judged_against_the_reference_when_it_was_
     fresh = sup.context(exp, now_s, position_age_s=0.0)
     assert fs.tracking_error(off, fresh) is fs.Reason.TRACKING_ERROR
     assert fs.predicted_breach(off, fresh) is fs.Reason.PREDICTED_BREACH
+
+
+def _leg(cfg_safety: dict | None = None, speed_m_s: float = 1.0):  # type: ignore[no-untyped-def,type-arg]
+    cfg = parse_config({"safety": cfg_safety or {}}, "test")
+    source = TrajectorySource(LineTrajectory((1.0, 2.0, 1.0), (6.0, 2.0, 1.0), speed_m_s, 1.0e6), t0_s=100.0,
+                              yaw_rad=0.0)
+    sup = FailsafeSupervisor(cfg, "OFFBOARD", frozenset(), lambda p: np.full(len(p), 1.0),
+                             EventLog(ManualClock()))
+    return sup, source
+
+
+def _check(sup, source, now_s, position, velocity, *, target=True):  # type: ignore[no-untyped-def]
+    """One check on the leg at ``now_s``; the autopilot reports the reference as its target (or nothing)."""
+    sp = source.sample(now_s)
+    exp = Expectation(phase=Phase.LEG, in_flight=True, streaming=True, setpoint=sp, source=source,
+                      expected_modes=frozenset({"OFFBOARD"}))
+    ages = [("LOCAL_POSITION_NED", 0.0), ("POSITION_TARGET_LOCAL_NED", 0.05)] if target else \
+        [("LOCAL_POSITION_NED", 0.0)]
+    snap = Snapshot(time_s=now_s, connected=True, heartbeat_age_s=0.1, mode="OFFBOARD", armed=True,
+                    position_m=position, velocity_m_s=velocity,
+                    target_position_m=sp.position_m if target else None,
+                    target_velocity_m_s=sp.velocity_m_s if target else None, stream_ages_s=tuple(ages))
+    return sup.check(snap, exp, now_s)
+
+
+def test_with_the_autopilot_target_a_lag_along_the_track_is_tolerated_not_a_push_across_it():
+    sup, source = _leg()
+    # at 1 m/s, 1.2 m behind the reference on the line: PX4 SIH lags like this while accelerating
+    assert _check(sup, source, 104.0, (3.8, 2.0, 1.0), (0.9, 0.0, 0.0)) is None
+    # the same 1.2 m distance without a target from the autopilot: the plain distance check trips
+    sup2, _ = _leg()
+    old = _check(sup2, source, 104.0, (3.8, 2.0, 1.0), (0.9, 0.0, 0.0), target=False)
+    assert old is not None and old.reason is fs.Reason.TRACKING_ERROR and "tracking error 1.20 m" in old.detail
+    # 1.5 m across the track: caught, a replan on a leg, the detail names the split
+    v = _check(sup, source, 104.1, (5.1, 3.5, 1.0), (1.0, 0.0, 0.0))
+    assert v is not None and v.reason is fs.Reason.TRACKING_ERROR and v.detail.startswith("tracking cross_track")
+    assert "1.50 m across" in v.detail
+    assert sup.tripped == ["tracking_error"]
+    assert sup.worst.cross_m == pytest.approx(1.5) and sup.worst.lag_m == pytest.approx(1.2, abs=0.01)
+
+
+def test_with_the_autopilot_target_a_stuck_vehicle_is_caught():
+    sup, source = _leg(speed_m_s=0.5)
+    t, verdict = 101.0, None
+    while verdict is None and t < 106.0:  # the target moves on at 0.5 m/s, the vehicle stays put
+        verdict = _check(sup, source, t, (1.5, 2.0, 1.0), (0.0, 0.0, 0.0))
+        t += 0.1
+    assert verdict is not None and verdict.detail.startswith("tracking stuck"), verdict
+    # after stuck_after_s (1.5 s), 0.75 m behind: before the lag limit (0.5 + 1.0 s x 0.5 m/s = 1.0 m)
+    assert t - 101.0 == pytest.approx(1.6, abs=0.15)
+
+
+def test_the_judge_distances_scale_with_tracking_error_max_m():
+    sup, source = _leg({"tracking_error_max_m": 0.5})
+    assert sup.tracking_tolerances.cross_track_max_m == pytest.approx(0.3)
+    v = _check(sup, source, 104.0, (4.0, 2.4, 1.0), (1.0, 0.0, 0.0))  # 0.4 m across
+    assert v is not None and v.detail.startswith("tracking cross_track")

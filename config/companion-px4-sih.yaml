@@ -1,0 +1,54 @@
+# The companion against PX4 SIH (docs/px4-sih.md): its estimate wanders 0.2-0.4 m, so a larger buffer,
+# a lower speed and a deeper breach tolerance than config/companion.yaml; everything else the same.
+link:
+  connect: udpin:0.0.0.0:14540        # PX4 SITL API link (PX4 sends to 127.0.0.1:14540)
+  dialect: auto                       # px4 | ardupilot | auto (from the HEARTBEAT autopilot id)
+  signing_key: null                   # file with 64 hex characters (MAVLink 2 signing)
+  system_id: 1
+  component_id: 191                   # MAV_COMP_ID_ONBOARD_COMPUTER
+  connect_timeout_s: 30
+  heartbeat_timeout_s: 3.0
+frame:
+  origin: null                        # [x, y, z]: pin the FC's local origin in the room (default: align at the dock)
+  yaw_deg: 0
+mission:
+  map: config/rooms/apartment.yaml    # for `companion run`
+  hover_s: 3.0
+  arrival_radius_m: 0.3
+  armable_deadline_s: 60              # real ArduPilot needs about 45 s after boot
+  arm_deadline_s: 20
+  takeoff_deadline_s: 30
+  land_deadline_s: 60
+  settle_deadline_s: 10
+  takeoff_speed_m_s: 0.5
+  land_speed_m_s: 0.4
+setpoints:
+  rate_hz: 20                         # 2..100; 50 for aggressive tracking
+  yaw: fixed                          # fixed | path (nose along the horizontal velocity)
+  yaw_deg: null                       # fixed yaw (room frame, CCW from east); null = heading at takeoff
+  pre_stream_s: 1.0                   # stream this long before the OFFBOARD switch
+  realtime_priority: 10               # SCHED_FIFO for the streamer thread when permitted (CAP_SYS_NICE); 0 = off
+planner:
+  algorithm: wca-hs
+  population: 50
+  iterations: 1000
+  hs_iterations: 100
+  waypoints: null                     # K (default of the planner: 5)
+  seed: 0
+  replan_iterations: 200              # in-flight replanning budget (must finish within ~1 s)
+  replan_hs_iterations: 50
+safety:
+  profile: low-light                  # 0.25 m buffer (normal: 0.10), 0.5 m/s
+  tracking_error_max_m: 1.0
+  lookahead_s: 1.0                    # predicted-breach horizon
+  breach_tolerance_m: 0.20            # of the 0.25 m buffer: the estimate alone wanders this much
+  telemetry_timeout_s: 1.0
+  battery_land_pct: 10                # in flight: land now below this
+  battery_min_v: null
+  max_replans: 3
+vehicle:
+  file: null                          # vehicle model (mass, rotors, motors, battery, reserve); null: config/vehicle.yaml
+control:
+  socket: null                        # default: $RUNTIME_DIRECTORY/control.sock or /tmp/companion-<uid>/control.sock
+logs:
+  dir: logs
