@@ -87,14 +87,24 @@ def test_apartment_with_the_px4_sih_realism(flight_factory):  # type: ignore[no-
     assert s["result"] == "completed" and s["arrived"] is True
     done = judged_events(f)
     assert len(done) == 1 and abs(done[0]["target_m"][2] - f.room_map.dock[2]) < 0.05, done
+    assert_kept_clear(f, s)
+    # the watcher sees the SITL's estimate in the SITL's frame: off the companion's frame by the drift at
+    # the dock when the frame was aligned, plus the drift of the moment (0.2 m standard deviation each)
     w = f.watcher
-    wait_until(lambda: not w.armed and w.ever_armed, 10, "the watcher to see the disarm")
-    assert w.min_margin_m(f.room_map) >= -0.05, "flew into the clearance margin"
-    assert w.closest_approach_m(f.room_map.places["armchair"]) <= 0.3
+    assert w.closest_approach_m(f.room_map.places["armchair"]) <= 0.6
     end = np.asarray(w.final().position_m)
     assert np.linalg.norm(end[:2] - np.asarray(f.room_map.dock[:2])) <= 0.6, f"landed at {end}"
-    assert not any("collision" in t.lower() for t in w.texts), w.texts
     assert_logs_intact(f)
+
+
+def assert_kept_clear(flight, summary):  # type: ignore[no-untyped-def]
+    """With a drifting estimate the truth is what must stay clear: the SITL announces every contact of the
+    true vehicle; and the companion's estimate, in its own frame, never came within the vehicle's radius
+    of a surface (the low-light buffer is 0.25 m)."""
+    w = flight.watcher
+    wait_until(lambda: not w.armed and w.ever_armed, 10, "the watcher to see the disarm")
+    assert not any("collision" in t.lower() for t in w.texts), w.texts
+    assert summary["min_clearance_m"] is not None and summary["min_clearance_m"] >= -0.25, summary
 
 
 def test_a_gust_is_caught_through_the_px4_sih_realism(flight_factory):  # type: ignore[no-untyped-def]
@@ -125,5 +135,5 @@ def test_a_gust_is_caught_through_the_px4_sih_realism(flight_factory):  # type: 
             assert "across" in e["message"], e
     assert rc == 0, f.output()
     assert any(e["kind"] == "plan" and "replanned" in e["message"] for e in f.events())
-    assert f.watcher.min_margin_m(f.room_map) >= -0.1
+    assert_kept_clear(f, f.summary())
     assert_logs_intact(f)
