@@ -41,21 +41,30 @@ class RealismParams:
     drift_std_m: tuple[float, float, float]  # east, north, up
     drift_tau_s: float
     velocity_feedforward: float = 0.0  # fraction of the setpoint velocity fed forward (0..1)
+    vertical_velocity_feedforward: float | None = None  # the vertical axis' own fraction (None: the same)
 
     def ramp_lag_s(self, vertical: bool = False) -> float:
         """Steady lag behind a constant-speed ramp (s): multiply by the speed for metres."""
         hz, zeta = ((self.vertical_natural_hz, self.vertical_damping) if vertical
                     else (self.horizontal_natural_hz, self.horizontal_damping))
-        return 2.0 * zeta * (1.0 - self.velocity_feedforward) / (2.0 * math.pi * hz)
+        return 2.0 * zeta * (1.0 - self.feedforward(vertical)) / (2.0 * math.pi * hz)
+
+    def feedforward(self, vertical: bool = False) -> float:
+        """The fraction of the setpoint velocity fed forward on the horizontal or the vertical axis."""
+        if vertical and self.vertical_velocity_feedforward is not None:
+            return self.vertical_velocity_feedforward
+        return self.velocity_feedforward
 
 
 # The PX4 SIH behaviour this mode imitates; how the numbers were chosen is in docs/px4-sih.md.
-# Fitted to three fresh-start default-parameter PX4 SIH flights (02e73e3b6f): well-damped, velocity-fed
-# response (little takeoff overshoot, ~0.1 s steady ramp lag) and a fast-wandering estimate (0.2 m, 2 s)
-# that the controller cannot hold on the setpoint: most of PX4's hover wander and ramp error.
-PX4_SIH = RealismParams(horizontal_natural_hz=0.40, horizontal_damping=0.70, vertical_natural_hz=0.20,
-                        vertical_damping=1.00, drift_std_m=(0.20, 0.20, 0.05), drift_tau_s=2.0,
-                        velocity_feedforward=0.8)
+# Fitted to three fresh-start default-parameter PX4 SIH flights (02e73e3b6f): a horizontal response that
+# feeds the setpoint velocity forward in full (the ramp error is the estimate's, not a filter lag), a slow,
+# overdamped vertical one (no takeoff overshoot; the estimate creeps up to the target height for seconds,
+# as PX4's did), and a fast-wandering estimate (0.2 m, 2 s) that the controller cannot hold on the
+# setpoint: most of PX4's hover wander and ramp error.
+PX4_SIH = RealismParams(horizontal_natural_hz=0.60, horizontal_damping=0.70, vertical_natural_hz=0.12,
+                        vertical_damping=2.00, drift_std_m=(0.20, 0.20, 0.03), drift_tau_s=2.0,
+                        velocity_feedforward=1.0, vertical_velocity_feedforward=0.8)
 REALISMS: dict[str, RealismParams] = {"px4-sih": PX4_SIH}
 
 
@@ -73,7 +82,7 @@ class ResponseFilter:
         self._w2 = np.array([w_h * w_h, w_h * w_h, w_v * w_v])
         self._2zw = np.array([2.0 * params.horizontal_damping * w_h, 2.0 * params.horizontal_damping * w_h,
                               2.0 * params.vertical_damping * w_v])
-        self._kff = float(params.velocity_feedforward)
+        self._kff = np.array([params.feedforward(), params.feedforward(), params.feedforward(vertical=True)])
         self.position_m = np.array(position_m, dtype=float)
         self.velocity_m_s = np.zeros(3)
 

@@ -1,14 +1,14 @@
-"""The PX4 SIH realistic mode (sitl_sim.estimator) on the real vehicle model: it wanders while hovering and
-trails a 1 m/s ramp like PX4 SIH did, barely overshoots the takeoff, is reproducible for a seed, and is off
-by default.
+"""The PX4 SIH realistic mode (sitl_sim.estimator) on the real vehicle model: it wanders while hovering,
+trails a 1 m/s ramp and takes its time to settle after the takeoff like PX4 SIH did, does not overshoot the
+takeoff, is reproducible for a seed, and is off by default.
 
 Thresholds from three fresh-start, default-parameter PX4 SIH flights (02e73e3b6f, bench/autopilot_response.py
 --hover 5, bench/results/autopilot-response/px4-sih-default-r1..r3.json): medians hover wander 0.39 m, ramp
-lag max 0.48 m (runs 0.22-1.07 m), takeoff overshoot 0.00 m (largest 0.09 m). The mode's median over five
-seeds must lie within 30 % of the wander median, between 70 % of the lag median and the largest PX4 lag
-(this pure flight gives 0.70 m, +46 %: the drift adds to the ramp error; see docs/px4-sih.md), and overshoot
-at most 130 % of the largest PX4 overshoot (0.12 m). Our
-default vehicle stays far below the wander and lag floors, so the test fails when the mode is off.
+lag max 0.48 m, takeoff overshoot 0.00 m (largest 0.09 m), settle to 5 cm never (2 of 3; the third 7.6 s).
+The mode's median over five seeds must lie within 30 % of PX4's wander and lag medians; its takeoff
+overshoot within 0.03 m of PX4's median (30 % of PX4's largest: a relative band around 0 is empty); its
+median settle time at least 5 s (never settled counts as infinite). Our default vehicle stays far below the
+wander and lag floors and settles at once, so the test fails when the mode is off.
 """
 
 from __future__ import annotations
@@ -29,6 +29,7 @@ PX4_WANDER_M = 0.387  # medians of px4-sih-default-r1..r3
 PX4_LAG_M = 0.479
 PX4_LAG_MAX_M = 1.071  # the largest of the three runs (r1)
 PX4_OVERSHOOT_MAX_M = 0.094
+SETTLE_BAND_M = 0.05  # the bench's settle band
 
 
 def fly(realistic: bool, seed: int = 0) -> dict[str, float]:
@@ -39,7 +40,7 @@ def fly(realistic: bool, seed: int = 0) -> dict[str, float]:
     v.arm()
     top = np.array((START[0], START[1], 1.0))
     end = (START[0] + 3.0, START[1], 1.0)
-    out = {"overshoot_m": 0.0, "wander_m": 0.0, "lag_m": 0.0, "cross_m": 0.0}
+    out = {"overshoot_m": 0.0, "wander_m": 0.0, "lag_m": 0.0, "cross_m": 0.0, "settle_s": 0.0}
     t = 0.0
     for takeoff, line, hold_s in ((True, LineTrajectory(START, tuple(top), 0.5, 1.0), 9.0),
                                   (False, LineTrajectory(tuple(top), end, 1.0, 1.0), 5.0)):
@@ -54,6 +55,11 @@ def fly(realistic: bool, seed: int = 0) -> dict[str, float]:
             p = state.position_m
             if takeoff:
                 out["overshoot_m"] = max(out["overshoot_m"], float(p[2]) - 1.0)
+                after_ramp_s = t - t0 - line.duration_s
+                if after_ramp_s > 0.0 and abs(float(p[2]) - 1.0) > SETTLE_BAND_M:
+                    # still outside the band: settled (if ever) only later; outside in the last second
+                    # of the hold counts as never
+                    out["settle_s"] = after_ramp_s if after_ramp_s < hold_s - 1.0 else float("inf")
                 if t - t0 >= line.duration_s + 4.0:
                     out["wander_m"] = max(out["wander_m"], float(np.linalg.norm(p - top)))
             else:
@@ -75,8 +81,9 @@ def realistic() -> list[dict[str, float]]:
 def test_realistic_mode_wanders_and_lags_like_px4_sih(realistic: list[dict[str, float]]) -> None:
     m = median(realistic)
     assert 0.7 * PX4_WANDER_M <= m["wander_m"] <= 1.3 * PX4_WANDER_M
-    assert 0.7 * PX4_LAG_M <= m["lag_m"] <= PX4_LAG_MAX_M
-    assert m["overshoot_m"] <= 1.3 * PX4_OVERSHOOT_MAX_M
+    assert 0.7 * PX4_LAG_M <= m["lag_m"] <= 1.3 * PX4_LAG_M
+    assert m["overshoot_m"] <= 0.3 * PX4_OVERSHOOT_MAX_M
+    assert m["settle_s"] >= 5.0  # PX4: never (2 of 3), 7.6 s
     assert m["cross_m"] < 0.6  # PX4 median cross-track 0.31 m: it wanders, it does not leave the line
     assert abs(m["final_x_m"] - (START[0] + 3.0)) < 0.5  # and gets there
 
@@ -86,6 +93,7 @@ def test_default_vehicle_tracks_tightly() -> None:
     assert d["overshoot_m"] < 0.1
     assert d["wander_m"] < 0.7 * PX4_WANDER_M / 4  # far below the mode's floor
     assert d["lag_m"] < 0.7 * PX4_LAG_M  # 0.23 m (the acceleration phase), below the mode's floor
+    assert d["settle_s"] < 5.0
 
 
 def test_realistic_mode_is_reproducible_for_a_seed(realistic: list[dict[str, float]]) -> None:
