@@ -71,6 +71,13 @@ def px4_sih_safety() -> dict:  # type: ignore[type-arg]
     return dict(yaml.safe_load((REPO_ROOT / "config" / "companion-px4-sih.yaml").read_text())["safety"])
 
 
+# The SITL's time slows down when the machine is loaded (measured 0.75x at load 19 on 2 cores, disarmed),
+# the companion's deadlines are wall-clock: the realism's slow vertical (the height creeps up to the target
+# for seconds, as PX4 SIH's did) gets room, and so does its 1 Hz simulated-time heartbeat.
+REALISM_MISSION = {"hover_s": 2.0, "settle_deadline_s": 25.0}
+REALISM_LINK = {"heartbeat_timeout_s": 6.0}
+
+
 def judged_events(flight):  # type: ignore[no-untyped-def]
     return [e for e in flight.events() if e["kind"] == "state" and e["message"].startswith("takeoff done")]
 
@@ -80,7 +87,8 @@ def test_apartment_with_the_px4_sih_realism(flight_factory):  # type: ignore[no-
     PX4 SIH settings: it completes; the takeoff was judged against the autopilot's own target, and the
     estimate still kept out of the map's normal margin."""
     f = flight_factory(ROOMS / "apartment.yaml", "--realism", "px4-sih", "--seed", "2",
-                       config={"safety": px4_sih_safety()}).start_sitl()
+                       config={"safety": px4_sih_safety(), "mission": REALISM_MISSION,
+                               "link": REALISM_LINK}).start_sitl()
     rc = f.fly("armchair", timeout_s=200)
     assert rc == 0, f.output()
     s = f.summary()
@@ -114,7 +122,8 @@ def test_a_gust_is_caught_through_the_px4_sih_realism(flight_factory):  # type: 
     from companion.control import request
 
     f = flight_factory(ROOMS / "apartment.yaml", "--realism", "px4-sih", "--seed", "2", "--fault-control",
-                       config={"safety": px4_sih_safety()}).start_sitl()
+                       config={"safety": px4_sih_safety(), "mission": REALISM_MISSION,
+                               "link": REALISM_LINK}).start_sitl()
     f.start_companion("armchair")
     sock = str(f.tmp / "control.sock")
 
