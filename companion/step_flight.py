@@ -6,7 +6,6 @@ source is done and the vehicle is at the goal.
 
 from __future__ import annotations
 
-import math
 import threading
 
 import numpy as np
@@ -28,7 +27,7 @@ from companion.governed import GovernedSource
 from companion.interfaces import Plan
 from companion.mission_state import Leg, MissionState
 from companion.perception import Reaction
-from companion.planning import PlanningError
+from companion.planning import PlanningError, escape_start
 from companion.setpoints import HoldSource, LineTrajectory, Source, TrajectorySource
 from companion.status import FailsafeStatus
 from companion.step_sensing import act_on_decision
@@ -38,6 +37,7 @@ from mission.roommap import RoomMap
 Vec3 = tuple[float, float, float]
 SETTLE_BEFORE_REPLAN_S = 1.5  # hold at most this long (until slower than 0.15 m/s) before replanning
 RETREAT_MOVE_S = 2.0  # a retreat of retreat_distance_m (1 m) is flown in about this long
+ESCAPE_SPEED_M_S = 0.2  # out of an obstacle's buffer before a replan
 
 
 def follow(f: Flight, source: Source, goal: Vec3, *, phase: Phase, radius_m: float | None,
@@ -70,53 +70,8 @@ def follow(f: Flight, source: Source, goal: Vec3, *, phase: Phase, radius_m: flo
         f.sleep(TICK_S)
 
 
-def arm_and_takeoff(f: Flight) -> None:
-    parts, cfg = f.parts, f.parts.cfg
-    act, streamer = parts.actions, parts.streamer
-    f.armed_by_us = True
-    snap = f.snapshot()
-    assert snap.position_m is not None
-    ground = snap.position_m
-    if cfg.setpoints.yaw_deg is not None:
-        f.yaw_rad = math.radians(cfg.setpoints.yaw_deg)
-    elif snap.yaw_room_rad is not None and math.isfinite(snap.yaw_room_rad):
-        f.yaw_rad = snap.yaw_room_rad
-    takeoff_to = (ground[0], ground[1], f.dock_m[2])
-    f.set_state(MissionState.ARMING, "arming")
-    if act.takeoff_with_setpoints:
-        streamer.start(HoldSource(ground, f.yaw_rad))
-        f.emit("command", f"streaming setpoints at {cfg.setpoints.rate_hz:g} Hz (seeded with the current position)")
-        start = f.now()
-        while f.now() - start < cfg.setpoints.pre_stream_s:
-            f.sleep(0.05)
-        act.prepare_arm(cfg.mission.arm_deadline_s)
-        act.arm(cfg.mission.arm_deadline_s)
-        f.emit("command", "armed")
-        f.in_flight = True
-        act.start_control(10.0)
-        f.emit("command", f"mode {act.control_mode}")
-        f.set_state(MissionState.TAKEOFF, f"taking off to {takeoff_to[2]:.2f} m")
-        climb = LineTrajectory(ground, takeoff_to, cfg.mission.takeoff_speed_m_s, parts.maps.profile.a_max_m_s2)
-        follow(f, TrajectorySource(climb, f.now(), f.yaw_rad), takeoff_to, phase=Phase.TAKEOFF, radius_m=0.2)
-        return
-    act.prepare_arm(cfg.mission.arm_deadline_s)
-    act.arm(cfg.mission.arm_deadline_s)
-    f.emit("command", "armed")
-    f.in_flight = True
-    f.set_state(MissionState.TAKEOFF, f"taking off to {takeoff_to[2]:.2f} m")
-    act.takeoff(takeoff_to[2] - ground[2], cfg.mission.takeoff_deadline_s)
-    f.emit("command", f"NAV_TAKEOFF to {takeoff_to[2] - ground[2]:.2f} m")
-    deadline = f.now() + cfg.mission.takeoff_deadline_s
-    while True:
-        snap = f.tick(Phase.TAKEOFF)
-        if snap.position_m is not None and snap.position_m[2] >= takeoff_to[2] - 0.15:
-            break
-        if f.now() >= deadline:
-            raise MissionAbort(None, fs.Action.LAND, "takeoff did not reach the dock height in time")
-        f.sleep(TICK_S)
-    here = f.snapshot().position_m or takeoff_to
-    streamer.start(HoldSource((here[0], here[1], takeoff_to[2]), f.yaw_rad))
-    follow(f, HoldSource(takeoff_to, f.yaw_rad), takeoff_to, phase=Phase.TAKEOFF, radius_m=0.2)
+def _fmt(p: Vec3) -> str:
+    return "(" + ", ".join(f"{c:.2f}" for c in p) + ")"
 
 
 def fly_legs(f: Flight) -> None:
@@ -223,7 +178,7 @@ def try_plan_from_here(f: Flight, goal: Vec3, reason: fs.Reason, detail: str, *,
             break
         f.sleep(TICK_S)
     while True:
-        start = f.position()
+        start = escape_to_free(f, f.position())
         t0 = f.now()
         try:
             plan, moved = run_planner(f, room_map or parts.maps.room_map, start, goal)
@@ -287,6 +242,27 @@ def run_planner(f: Flight, room_map: RoomMap, start: Vec3, goal: Vec3) -> tuple[
     if isinstance(result, Exception):
         raise result
     return result, False
+
+
+def escape_to_free(f: Flight, here: Vec3) -> Vec3:
+    """Where a replan may start: ``here`` when the planner accepts it; else (the estimate drifted a few
+    centimetres into an obstacle's buffer) fly the short escape segment of
+    :func:`companion.planning.escape_start` at a walk and start from its end; abort and land when there
+    is none (the vehicle is within its radius of something)."""
+    parts = f.parts
+    try:
+        free = escape_start(parts.maps.room_map, here, parts.maps.profile)
+    except PlanningError as exc:
+        f.emit("plan", f"replanning failed: {exc}", feasible=False)
+        raise MissionAbort(fs.Reason.PLANNER_FAILURE, fs.Action.LAND, str(exc)) from None
+    if free == here:
+        return here
+    dist = float(np.linalg.norm(np.subtract(free, here)))
+    f.emit("plan", f"start {tuple(round(c, 2) for c in here)} is inside the clearance buffer: escaping "
+           f"{dist:.2f} m to {tuple(round(c, 2) for c in free)}", escape_m=dist)
+    line = LineTrajectory(here, free, ESCAPE_SPEED_M_S, parts.maps.profile.a_max_m_s2)
+    follow(f, TrajectorySource(line, f.now(), f.yaw_rad), free, phase=Phase.HOLD, radius_m=None)
+    return free
 
 
 def hover(f: Flight, place: str, goal: Vec3) -> None:

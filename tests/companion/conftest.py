@@ -96,8 +96,8 @@ def flight_factory(tmp_path: Path, sitl_instance: int):  # type: ignore[no-untyp
 
     made: list[Flight] = []
 
-    def make(map_path, *sitl_args, config=None):  # type: ignore[no-untyped-def]
-        f = Flight(tmp_path, sitl_instance, map_path, *sitl_args, config=config)
+    def make(map_path, *sitl_args, config=None, clock="wall"):  # type: ignore[no-untyped-def]
+        f = Flight(tmp_path, sitl_instance, map_path, *sitl_args, config=config, clock=clock)
         made.append(f)
         return f
 

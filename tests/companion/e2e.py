@@ -155,8 +155,9 @@ class Flight:
     """One SITL + one watcher + one ``companion`` process, cleaned up by :meth:`close`."""
 
     def __init__(self, tmp_path: Path, instance: int, map_path: str | Path, *sitl_args: str,
-                 config: dict[str, Any] | None = None):
+                 config: dict[str, Any] | None = None, clock: str = "wall"):
         self.tmp = Path(tmp_path)
+        self.clock = clock  # companion --clock: "autopilot" times the companion on the SITL's time_boot_ms
         self.instance = instance
         self.map_path = str(map_path)
         self.room_map = load_map(map_path)
@@ -184,7 +185,7 @@ class Flight:
 
     def start_companion(self, to: str, *extra: str) -> Flight:
         cmd = [sys.executable, "-m", "companion", "fly", "--config", str(self.config_path), "--map",
-               self.map_path, "--to", to, "--summary", str(self.summary_path), *extra]
+               self.map_path, "--to", to, "--summary", str(self.summary_path), "--clock", self.clock, *extra]
         env = dict(os.environ)
         env["PYTHONPATH"] = str(REPO_ROOT) + os.pathsep + env.get("PYTHONPATH", "")
         out = open(self.stdout_path, "wb")  # noqa: SIM115 - the child keeps its own descriptor
