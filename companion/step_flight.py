@@ -70,10 +70,6 @@ def follow(f: Flight, source: Source, goal: Vec3, *, phase: Phase, radius_m: flo
         f.sleep(TICK_S)
 
 
-def _fmt(p: Vec3) -> str:
-    return "(" + ", ".join(f"{c:.2f}" for c in p) + ")"
-
-
 def fly_legs(f: Flight) -> None:
     """Outbound (retargets allowed), hover at the place, return to the dock."""
     cfg = f.parts.cfg
