@@ -105,6 +105,20 @@ class ControlConfig:
 
 
 @dataclass(frozen=True)
+class MqttConfig:
+    """Home Assistant over MQTT (companion/mqtt/); off while ``host`` is None."""
+
+    host: str | None = None
+    port: int = 1883
+    username: str | None = None
+    password_file: str | None = None  # a file holding the password (first line), mode 0600
+    tls: bool = False  # TLS to the broker, checked against the system's CA store (or ca_file)
+    ca_file: str | None = None  # a PEM CA bundle for a broker with a private CA (implies tls)
+    discovery_prefix: str = "homeassistant"
+    base_topic: str = "assistant_drone"
+
+
+@dataclass(frozen=True)
 class LogsConfig:
     dir: str = "logs"
 
@@ -120,6 +134,7 @@ class Config:
     control: ControlConfig = ControlConfig()
     logs: LogsConfig = LogsConfig()
     vehicle: VehicleConfig = VehicleConfig()
+    mqtt: MqttConfig = MqttConfig()
     source: str = "<defaults>"
     vehicle_model: Vehicle = field(default_factory=default_vehicle)  # loaded from vehicle.file
 
@@ -135,7 +150,7 @@ class Config:
 _SECTIONS: dict[str, type] = {
     "link": LinkConfig, "frame": FrameConfig, "mission": MissionConfig, "setpoints": SetpointConfig,
     "planner": PlannerSettings, "safety": SafetyConfig, "control": ControlConfig, "logs": LogsConfig,
-    "vehicle": VehicleConfig,
+    "vehicle": VehicleConfig, "mqtt": MqttConfig,
 }
 # keys that now come from the vehicle file: a clear error instead of two disagreeing numbers
 _MOVED = {("safety", "battery_reserve_pct"): "battery.reserve_pct",
@@ -157,6 +172,7 @@ _RANGES: dict[tuple[str, str], tuple[float, float]] = {
     ("planner", "replan_iterations"): (1, 100000),
     ("planner", "replan_hs_iterations"): (0, 100000),
     ("mission", "arrival_radius_m"): (0.01, 5.0),
+    ("mqtt", "port"): (1, 65535),
 }
 _CHOICES = {
     ("link", "dialect"): ("auto", "px4", "ardupilot"),
@@ -193,6 +209,8 @@ def parse_config(data: Any, source: str = "<memory>") -> Config:
         if not isinstance(raw, dict):
             raise ConfigError(f"{source}: {key}: must be a mapping (got {raw!r})")
         sections[key] = _section(source, key, _SECTIONS[key], raw)
+    if "mqtt" in sections:
+        _check_mqtt(source, sections["mqtt"])
     vehicle_file = sections.get("vehicle", VehicleConfig()).file
     try:
         vehicle = default_vehicle() if vehicle_file is None else load_vehicle(vehicle_file)
@@ -229,6 +247,17 @@ def _section(source: str, section: str, cls: type, raw: dict[str, Any]) -> Any:
             if values[name] <= 0 and name not in ("yaw_deg",):
                 raise ConfigError(f"{source}: {where}: must be > 0 (got {value!r})")
     return replace(defaults, **values)
+
+
+def _check_mqtt(source: str, mqtt: MqttConfig) -> None:
+    """Topic roots that MQTT can publish under, and a password only with a user name."""
+    for key in ("discovery_prefix", "base_topic"):
+        value = getattr(mqtt, key)
+        if any(c in value for c in "+#\0") or value.startswith("/") or value.endswith("/") or "//" in value:
+            raise ConfigError(f"{source}: mqtt.{key}: must be a topic without wildcards (+ #) and without "
+                              f"leading, trailing or double slashes (got {value!r})")
+    if mqtt.password_file is not None and mqtt.username is None:
+        raise ConfigError(f"{source}: mqtt.password_file: needs mqtt.username (got {mqtt.password_file!r})")
 
 
 def _coerce(source: str, where: str, type_text: str, value: Any) -> Any:
