@@ -47,12 +47,13 @@ def goto_places(places: Iterable[str]) -> tuple[str, ...]:
     return tuple(sorted(p for p in set(places) if p != DOCK))
 
 
-def _common(topics: Topics, object_id: str, name: str, version: str) -> dict[str, Any]:
+def _common(topics: Topics, component: str, object_id: str, name: str, version: str) -> dict[str, Any]:
     node = topics.node_id
     return {
         "name": name,
         "unique_id": f"{node}_{object_id}",
-        "object_id": f"{node}_{object_id}",
+        # the entity id Home Assistant gives it (``object_id`` is deprecated for this since HA 2025.10)
+        "default_entity_id": f"{component}.{node}_{object_id}",
         "availability": [{"topic": topics.availability, "payload_available": PAYLOAD_ONLINE,
                           "payload_not_available": PAYLOAD_OFFLINE}],
         "device": {"identifiers": [node], "name": node.replace("_", " ").capitalize(),
@@ -64,13 +65,13 @@ def _common(topics: Topics, object_id: str, name: str, version: str) -> dict[str
 
 def _button(topics: Topics, object_id: str, name: str, command_topic: str, icon: str,
             version: str) -> tuple[str, str, dict[str, Any]]:
-    cfg = {**_common(topics, object_id, name, version), "command_topic": command_topic,
+    cfg = {**_common(topics, "button", object_id, name, version), "command_topic": command_topic,
            "payload_press": PAYLOAD_PRESS, "icon": icon}
     return "button", object_id, cfg
 
 
 def _sensor(topics: Topics, which: Value, name: str, version: str, **extra: Any) -> tuple[str, str, dict[str, Any]]:
-    cfg = {**_common(topics, which.value, name, version), "state_topic": topics.value(which), **extra}
+    cfg = {**_common(topics, "sensor", which.value, name, version), "state_topic": topics.value(which), **extra}
     return "sensor", which.value, cfg
 
 
@@ -94,10 +95,11 @@ def fixed_entities(topics: Topics, version: str) -> list[tuple[str, str, dict[st
         _sensor(topics, Value.LAST_COMMAND, "Last command", version, entity_category="diagnostic",
                 icon="mdi:gesture-tap-button"),
         ("binary_sensor", Value.IN_FLIGHT.value,
-         {**_common(topics, Value.IN_FLIGHT.value, "In flight", version), "state_topic": topics.value(Value.IN_FLIGHT),
+         {**_common(topics, "binary_sensor", Value.IN_FLIGHT.value, "In flight", version),
+          "state_topic": topics.value(Value.IN_FLIGHT),
           "payload_on": IN_FLIGHT_ON, "payload_off": IN_FLIGHT_OFF, "icon": "mdi:airplane"}),
         ("event", "notification",
-         {**_common(topics, "notification", "Notification", version), "state_topic": topics.event,
+         {**_common(topics, "event", "notification", "Notification", version), "state_topic": topics.event,
           "event_types": [n.value for n in Notice], "icon": "mdi:bell-ring"}),
     ]
 
