@@ -1,0 +1,105 @@
+"""The state line in words for the household: ``describe(status) -> "Flying to the armchair"``.
+
+Pure: a :class:`~companion.status.MissionStatus` in, one short sentence out (no numbers a household does not
+need; the battery is shown beside it). Used by the web page and the MQTT bridge, so a phone and Home
+Assistant say the same thing. A failsafe in progress wins over the mission state, because it is what the
+drone is doing now (``"Waiting: someone is in the doorway"``, ``"Battery low: landing where it is"``).
+"""
+
+from __future__ import annotations
+
+import re
+
+from companion.mission_state import AT_REST, MissionState
+from companion.status import MissionStatus
+
+_XYZ = re.compile(r"^\s*-?\d+(\.\d*)?\s*,\s*-?\d+(\.\d*)?\s*,\s*-?\d+(\.\d*)?\s*$")
+
+# what the drone does about each failsafe reason of companion.failsafe, in words
+_FAILSAFE_WORDS = {
+    "heartbeat_lost": "Lost contact with the flight controller: landing",
+    "telemetry_stale": "Lost track of its position: landing",
+    "fc_failsafe": "The flight controller took over",
+    "mode_takeover": "A pilot took over",
+    "battery_low": "Battery low: landing where it is",
+    "predicted_breach": "Too close to something: finding another way",
+    "tracking_error": "Off its path: finding another way",
+    "path_blocked": "The way is blocked: finding another way",
+    "planner_failure": "No way through: landing where it is",
+}
+# failsafe reasons this module does not know (added later, e.g. by sensing): the action says the verb
+_ACTION_WORDS = {"hold": "Waiting", "yield": "Waiting", "replan": "Finding another way", "land": "Landing",
+                 "disarm": "Stopping the motors"}
+
+
+def place_words(place: str | None) -> str:
+    """``"armchair"`` -> ``"the armchair"``, ``"kitchen_table"`` -> ``"the kitchen table"``,
+    ``"2.5,1,1.2"`` -> ``"2.5, 1, 1.2"`` (room metres), None -> ``"the place"``."""
+    if not place:
+        return "the place"
+    if _XYZ.match(place):
+        return ", ".join(p.strip() for p in place.split(","))
+    return "the " + place.replace("_", " ").replace("-", " ").strip()
+
+
+def _failsafe_words(reason: str, action: str | None, detail: str) -> str:
+    known = _FAILSAFE_WORDS.get(reason)
+    if known is not None:
+        return known
+    verb = _ACTION_WORDS.get(action or "", "Waiting")
+    what = detail.strip().rstrip(".") or reason.replace("_", " ")
+    return f"{verb}: {what}"
+
+
+def describe(status: MissionStatus) -> str:
+    """The state line in words (one short sentence, no trailing full stop)."""
+    try:
+        state = MissionState(status.state)
+    except ValueError:
+        return status.state.replace("_", " ").capitalize() or "Unknown"
+    place = place_words(status.target)
+    if status.failsafe.reason and state not in AT_REST:
+        return _failsafe_words(status.failsafe.reason, status.failsafe.action, status.failsafe.detail)
+    if state is MissionState.IDLE:
+        if not status.link.connected:
+            return "Not connected to the drone"
+        last = _last_result(status.message)  # idle keeps the message of the mission that ended
+        if last is not None:
+            return last
+        landed = status.vehicle.landed_state in ("ON_GROUND", "UNKNOWN") and not status.vehicle.armed
+        return "Ready on the dock" if landed else "Ready"
+    words = {
+        MissionState.CONNECTING: "Connecting to the drone",
+        MissionState.PREFLIGHT: f"Checking the way to {place}",
+        MissionState.WAITING_ARMABLE: "Waiting for the drone to be ready",
+        MissionState.ARMING: "Starting the motors",
+        MissionState.TAKEOFF: "Taking off",
+        MissionState.OUTBOUND: f"Flying to {place}",
+        MissionState.HOVER: f"At {place}",
+        MissionState.RETURN: "Coming back to the dock",
+        MissionState.LANDING: "Landing",
+        MissionState.HOLDING: "Holding still: waiting for your next command",
+        MissionState.COMPLETED: "Back on the dock",
+    }
+    if state in words:
+        return words[state]
+    reason = _after_colon(status.message)
+    if state is MissionState.ABORTED:
+        return f"Stopped: {reason}" if reason else "Stopped"
+    return f"Could not fly: {reason}" if reason else "Could not fly"
+
+
+def _after_colon(message: str) -> str:
+    return message.split(":", 1)[1].strip() if ":" in message else message.strip()
+
+
+def _last_result(message: str) -> str | None:
+    """The words for the mission that just ended (its ``"<result>: <reason>"`` message), if any."""
+    result = message.split(":", 1)[0].strip()
+    if result == "completed":
+        return "Back on the dock"
+    if result == "aborted":
+        return f"Stopped: {_after_colon(message)}"
+    if result == "refused":
+        return f"Could not fly: {_after_colon(message)}"
+    return None

@@ -1,0 +1,55 @@
+"""describe(status): the household's state line in words."""
+
+from __future__ import annotations
+
+import pytest
+
+from companion.status import FailsafeStatus, LinkStatus, MissionStatus, VehicleStatus
+from companion.status_words import describe, place_words
+
+UP = LinkStatus(connected=True)
+
+
+@pytest.mark.parametrize(("status", "words"), [
+    (MissionStatus(state="idle", link=LinkStatus(connected=False)), "Not connected to the drone"),
+    (MissionStatus(state="idle", link=UP, vehicle=VehicleStatus(landed_state="ON_GROUND")), "Ready on the dock"),
+    (MissionStatus(state="idle", link=UP, message="completed: completed"), "Back on the dock"),
+    (MissionStatus(state="idle", link=UP, message="aborted: operator abort: returned to the dock and landed"),
+     "Stopped: operator abort: returned to the dock and landed"),
+    (MissionStatus(state="idle", link=UP, message="refused: battery too low"), "Could not fly: battery too low"),
+    (MissionStatus(state="preflight", target="armchair"), "Checking the way to the armchair"),
+    (MissionStatus(state="takeoff", target="armchair"), "Taking off"),
+    (MissionStatus(state="outbound", target="armchair"), "Flying to the armchair"),
+    (MissionStatus(state="outbound", target="kitchen_table"), "Flying to the kitchen table"),
+    (MissionStatus(state="outbound", target="2.5,1,1.2"), "Flying to 2.5, 1, 1.2"),
+    (MissionStatus(state="hover", target="armchair"), "At the armchair"),
+    (MissionStatus(state="return", target="armchair"), "Coming back to the dock"),
+    (MissionStatus(state="landing"), "Landing"),
+    (MissionStatus(state="holding"), "Holding still: waiting for your next command"),
+    (MissionStatus(state="completed"), "Back on the dock"),
+    (MissionStatus(state="aborted", message="aborted: battery_low"), "Stopped: battery_low"),
+    (MissionStatus(state="failed", message="refused: no path to the armchair"),
+     "Could not fly: no path to the armchair"),
+    (MissionStatus(state="outbound", target="armchair", failsafe=FailsafeStatus(reason="battery_low", action="land")),
+     "Battery low: landing where it is"),
+    (MissionStatus(state="outbound", failsafe=FailsafeStatus(reason="path_blocked", action="replan")),
+     "The way is blocked: finding another way"),
+    # a reason this module does not know: the action's verb and the failsafe's own detail
+    (MissionStatus(state="holding", failsafe=FailsafeStatus(reason="person_in_path", action="hold",
+                                                             detail="someone is in the doorway")),
+     "Waiting: someone is in the doorway"),
+    (MissionStatus(state="holding", failsafe=FailsafeStatus(reason="sensor_timeout", action="land")),
+     "Landing: sensor timeout"),
+    # a failsafe left on the board after the mission ended is not the news any more
+    (MissionStatus(state="completed", failsafe=FailsafeStatus(reason="tracking_error", action="replan")),
+     "Back on the dock"),
+    (MissionStatus(state="some_new_state"), "Some new state"),
+])
+def test_describe(status: MissionStatus, words: str) -> None:
+    assert describe(status) == words
+
+
+def test_place_words() -> None:
+    assert place_words(None) == "the place"
+    assert place_words("armchair") == "the armchair"
+    assert place_words("-1.5, 2,0.8") == "-1.5, 2, 0.8"
