@@ -20,7 +20,7 @@ import queue
 import ssl
 import threading
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -33,6 +33,7 @@ from companion.control import Handler
 from companion.mqtt import discovery, values
 from companion.mqtt.topics import PAYLOAD_OFFLINE, PAYLOAD_ONLINE, PAYLOAD_PRESS, Topics, Value, place_id
 from companion.status import MissionStatus
+from companion.status_words import describe as describe_status
 from mission.roommap import RoomMap
 
 log = logging.getLogger(__name__)
@@ -78,14 +79,9 @@ def settings_from_config(cfg: MqttConfig) -> BridgeSettings:
                           password, cfg.tls or cfg.ca_file is not None, cfg.ca_file)
 
 
-def plain_words(status: MissionStatus) -> str:
-    """The status sensor without a better describer: the mission's own message, else its state."""
-    return status.message or status.state
-
-
 class MqttBridge:
     def __init__(self, settings: BridgeSettings, handler: Handler, room_map: Callable[[], RoomMap], *,
-                 describe: Callable[[MissionStatus], str] = plain_words, period_s: float = 0.5):
+                 describe: Callable[[MissionStatus], str] = describe_status, period_s: float = 0.5):
         self.settings = settings
         self.topics = settings.topics
         self.handler = handler
@@ -278,8 +274,9 @@ class MqttBridge:
             seen = values.read_record(record)
             if seen is None:
                 continue
-            self._notify(values.step(self._watch, status, dock_m))  # the mission's target first
-            self._notify(values.step(self._watch, seen, dock_m))
+            if status.target is not None and self._watch.target is None:  # the first mission's place
+                self._watch = replace(self._watch, target=status.target)
+            self._notify(values.step(self._watch, seen, dock_m))  # records happened before this status
             if isinstance(seen, values.Ended):
                 self._set_value(Value.LAST_RESULT, values.last_result(seen))
         self._notify(values.step(self._watch, status, dock_m))

@@ -57,7 +57,8 @@ class Broker:
 
 
 @contextlib.contextmanager
-def start_broker(tmp_path: Path, users: dict[str, str] | None = None) -> Iterator[Broker]:
+def start_broker(tmp_path: Path, users: dict[str, str] | None = None, port: int | None = None) -> Iterator[Broker]:
+    """Mosquitto on ``port`` (default: a free one, tried up to five times) of 127.0.0.1."""
     assert os.path.exists(MOSQUITTO), "mosquitto is not installed (make test installs it: apt-get install mosquitto)"
     tmp_path.mkdir(parents=True, exist_ok=True)
     lines = ["persistence false", "log_dest stderr", "log_type error", "log_type warning", "log_type notice",
@@ -70,8 +71,9 @@ def start_broker(tmp_path: Path, users: dict[str, str] | None = None) -> Iterato
         lines += ["allow_anonymous false", f"password_file {pw}"]
     else:
         lines += ["allow_anonymous true"]
+    wanted = port
     for attempt in range(5):
-        port = free_port()
+        port = wanted or free_port()
         conf = tmp_path / "mosquitto.conf"
         conf.write_text("\n".join([f"listener {port} 127.0.0.1", *lines]) + "\n")
         log_path = tmp_path / "mosquitto.log"
@@ -86,7 +88,7 @@ def start_broker(tmp_path: Path, users: dict[str, str] | None = None) -> Iterato
             time.sleep(0.05)
         if proc.poll() is None:
             break
-        if attempt == 4:
+        if attempt == 4 or wanted:
             raise RuntimeError(f"mosquitto did not start: {broker.log_text()}")
     try:
         yield broker
