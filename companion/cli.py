@@ -33,6 +33,7 @@ from companion.dialects import DialectError, detect_dialect, make_dialect
 from companion.executor import EXIT_BAD_INPUT, Executor, Outcome
 from companion.flightlog import EventLog, flight_dir_name, write_json
 from companion.link import MavLink, connect, load_signing_key
+from companion.mqtt.bridge import MqttBridge, MqttError, start_for_daemon
 from companion.summary_table import print_summary, summary_file_rows
 from companion.supervisor import MISSION_STALL_S, supervise
 from companion.telemetry import Telemetry
@@ -97,7 +98,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "fly":
             return _fly(args)
         return _run(args)
-    except (ConfigError, MapError, MissionError, LinkError, DialectError, ControlError, UsageError) as exc:
+    except (ConfigError, MapError, MissionError, LinkError, DialectError, ControlError, UsageError,
+            MqttError) as exc:
         print(f"companion {args.command}: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
 
@@ -138,6 +140,7 @@ class _Session:
         self.origin = origin
         self.executor: Executor | None = None
         self.server: ControlServer | None = None
+        self.mqtt: MqttBridge | None = None
 
     def open(self) -> None:
         self.link.start()
@@ -177,6 +180,8 @@ class _Session:
         return log_dir
 
     def close(self) -> None:
+        if self.mqtt is not None:
+            self.mqtt.close()
         if self.server is not None:
             self.server.close()
         if self.executor is not None:
@@ -274,6 +279,7 @@ def _run(args: argparse.Namespace) -> int:
         session.open()
         assert session.executor is not None
         executor = session.executor
+        session.mqtt = start_for_daemon(cfg.mqtt, executor, lambda: executor.room_map, session.events, session.clock)
         threading.Thread(target=_warm_up_planner, args=(session,), name="planner-warm-up", daemon=True).start()
         sdnotify.ready()
         while not session.stop.is_set():

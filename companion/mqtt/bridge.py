@@ -27,6 +27,8 @@ from typing import Any
 import paho.mqtt.client as paho
 from paho.mqtt.enums import CallbackAPIVersion
 
+from companion.clock import Clock
+from companion.command_gate import HOUSEHOLD_COMMANDS, CommandLog, GatedHandler, TokenBucket
 from companion.commands import MissionCommand, RequestError, parse_request
 from companion.config import MqttConfig
 from companion.control import Handler
@@ -41,6 +43,7 @@ log = logging.getLogger(__name__)
 RECONNECT_MAX_S = 30
 KEEPALIVE_S = 30
 QOS = 1
+START_TIMEOUT_S = 5.0  # the daemon waits this long for the broker before it goes on without it
 
 
 class MqttError(Exception):
@@ -314,3 +317,15 @@ class MqttBridge:
             self._published.update(changed)
         for topic, text in changed.items():
             self.client.publish(topic, text, qos=QOS, retain=True)
+
+
+def start_for_daemon(cfg: MqttConfig, inner: Handler, room_map: Callable[[], RoomMap], log: CommandLog,
+                     clock: Clock) -> MqttBridge | None:
+    """``companion run``: the bridge on the executor behind the command gate (source ``mqtt``, household
+    commands only), connected; None when ``mqtt.host`` is not set. Raises :class:`MqttError`."""
+    if cfg.host is None:
+        return None
+    gate = GatedHandler(inner, "mqtt", TokenBucket(clock), log, allowed=HOUSEHOLD_COMMANDS)
+    bridge = MqttBridge(settings_from_config(cfg), gate, room_map)
+    bridge.start(timeout_s=START_TIMEOUT_S)
+    return bridge
