@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test venv bench lint clean
+.PHONY: demo test venv bench lint clean mosquitto
 
 $(STAMP): pyproject.toml
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "error: $(PYTHON) not found (Python 3.11 is required)"; exit 2; }
@@ -16,9 +16,16 @@ $(STAMP): pyproject.toml
 venv: $(STAMP)
 
 # pytest exits 5 when it collected no tests: a broken suite, never a pass.
-test: $(STAMP)
+test: $(STAMP) mosquitto
 	@$(PY) -m pytest -n 2 --durations=15 $(PYTEST_ARGS); rc=$$?; \
 	if [ $$rc -eq 5 ]; then echo "make test: pytest collected no tests; the suite is broken" >&2; fi; exit $$rc
+
+# The MQTT tests start a real broker: Debian's mosquitto, installed only when it is missing.
+mosquitto:
+	@command -v mosquitto >/dev/null 2>&1 || [ -x /usr/sbin/mosquitto ] || { \
+	  echo "make: installing mosquitto (the MQTT tests start a real broker)"; \
+	  apt-get install -y mosquitto >/dev/null 2>&1 || { apt-get update >/dev/null 2>&1 && apt-get install -y mosquitto >/dev/null 2>&1; } || \
+	  { echo "error: mosquitto is missing and 'apt-get install -y mosquitto' failed (run it as root, or install mosquitto yourself)" >&2; exit 2; }; }
 
 demo: $(STAMP)
 	$(PY) -m companion.demo

@@ -51,3 +51,12 @@ control:
   socket: null                        # default: $RUNTIME_DIRECTORY/control.sock or /tmp/companion-<uid>/control.sock
 logs:
   dir: logs
+mqtt:                                 # Home Assistant over MQTT discovery (docs/home-assistant.md)
+  host: null                          # broker host name or address; null = off
+  port: 1883
+  username: null
+  password_file: null                 # file whose first line is the password (mode 0600)
+  tls: false                          # TLS to the broker (system CA store, or ca_file)
+  ca_file: null
+  discovery_prefix: homeassistant
+  base_topic: assistant_drone
