@@ -172,7 +172,6 @@ class MqttBridge:
             self._first_connack.set()
             return
         self._refusal = None
-        self._connected = True
         log.info("%s: connected", self.settings.where)
         client.subscribe([(self.topics.command_filter, QOS), (self._buttons_filter, QOS)])
         places = tuple(self._room_map().places)
@@ -183,6 +182,7 @@ class MqttBridge:
         for msg in discovery.discovery_messages(self.topics, places, self._version) + removals:
             client.publish(msg.topic, msg.payload, qos=QOS, retain=msg.retain)
         client.publish(self.topics.availability, PAYLOAD_ONLINE, qos=QOS, retain=True)
+        self._connected = True  # announced: the publisher thread may send values now
         self._first_connack.set()
 
     def _on_connect_fail(self, _client: paho.Client, _userdata: Any) -> None:
@@ -263,25 +263,28 @@ class MqttBridge:
             self._stop.wait(self._period_s)
 
     def tick(self) -> None:
-        """One round: places, notifications from new records, the sensors."""
+        """One round: places, notifications from the new records, the sensors. The status is read after the
+        records are taken, so every record taken happened before it."""
         room_map = self._room_map()
         self._sync_places(tuple(room_map.places))
         dock = room_map.dock
         dock_m = (float(dock[0]), float(dock[1]), float(dock[2]))
-        status = self.handler.status()
+        happenings = []
         while True:
             try:
-                record = self._records.get_nowait()
+                seen = values.read_record(self._records.get_nowait())
             except queue.Empty:
                 break
-            seen = values.read_record(record)
-            if seen is None:
-                continue
-            if status.target is not None and self._watch.target is None:  # the first mission's place
-                self._watch = replace(self._watch, target=status.target)
-            self._notify(values.step(self._watch, seen, dock_m))  # records happened before this status
-            if isinstance(seen, values.Ended):
+            if seen is not None:
+                happenings.append(seen)
+        status = self.handler.status()
+        if status.target is not None and self._watch.target is None:  # the first mission's place
+            self._watch = replace(self._watch, target=status.target)
+        for seen in happenings:
+            if isinstance(seen, values.Ended):  # a summary comes after the landing: landed_away first
+                self._notify(values.step(self._watch, status, dock_m))
                 self._set_value(Value.LAST_RESULT, values.last_result(seen))
+            self._notify(values.step(self._watch, seen, dock_m))
         self._notify(values.step(self._watch, status, dock_m))
         for which, text in values.sensor_values(status, room_map.places, self._describe).items():
             self._set_value(which, text)

@@ -56,9 +56,29 @@ class Broker:
                 self.proc.wait(5)
 
 
+def make_tls_files(folder: Path) -> tuple[Path, Path, Path]:
+    """A throw-away CA and a server certificate for 127.0.0.1 signed by it (openssl): (ca, cert, key)."""
+    folder.mkdir(parents=True, exist_ok=True)
+    ca, ca_key, cert, key, csr = (folder / n for n in ("ca.pem", "ca.key", "server.pem", "server.key", "server.csr"))
+    ext = folder / "san.ext"
+    ext.write_text("subjectAltName=IP:127.0.0.1\n")
+
+    def run(*args: str) -> None:
+        subprocess.run(["openssl", *args], check=True, capture_output=True)
+
+    run("req", "-x509", "-newkey", "rsa:2048", "-nodes", "-keyout", str(ca_key), "-out", str(ca), "-days", "2",
+        "-subj", "/CN=test CA")
+    run("req", "-newkey", "rsa:2048", "-nodes", "-keyout", str(key), "-out", str(csr), "-subj", "/CN=127.0.0.1")
+    run("x509", "-req", "-in", str(csr), "-CA", str(ca), "-CAkey", str(ca_key), "-CAcreateserial", "-out", str(cert),
+        "-days", "2", "-extfile", str(ext))
+    return ca, cert, key
+
+
 @contextlib.contextmanager
-def start_broker(tmp_path: Path, users: dict[str, str] | None = None, port: int | None = None) -> Iterator[Broker]:
-    """Mosquitto on ``port`` (default: a free one, tried up to five times) of 127.0.0.1."""
+def start_broker(tmp_path: Path, users: dict[str, str] | None = None, port: int | None = None,
+                 tls: tuple[Path, Path, Path] | None = None) -> Iterator[Broker]:
+    """Mosquitto on ``port`` (default: a free one, tried up to five times) of 127.0.0.1; with ``tls`` (ca, cert,
+    key from :func:`make_tls_files`) the listener speaks TLS only."""
     assert os.path.exists(MOSQUITTO), "mosquitto is not installed (make test installs it: apt-get install mosquitto)"
     tmp_path.mkdir(parents=True, exist_ok=True)
     lines = ["persistence false", "log_dest stderr", "log_type error", "log_type warning", "log_type notice",
@@ -71,6 +91,8 @@ def start_broker(tmp_path: Path, users: dict[str, str] | None = None, port: int 
         lines += ["allow_anonymous false", f"password_file {pw}"]
     else:
         lines += ["allow_anonymous true"]
+    if tls is not None:
+        lines += [f"cafile {tls[0]}", f"certfile {tls[1]}", f"keyfile {tls[2]}"]
     wanted = port
     for attempt in range(5):
         port = wanted or free_port()

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 from collections.abc import Iterator
 from contextlib import contextmanager
+from dataclasses import replace
 
 import pytest
 
@@ -15,7 +16,7 @@ from companion.mqtt.topics import Topics, place_id
 from companion.status import MissionStatus, VehicleStatus
 from tests.companion.e2e import wait_until
 from tests.mqtt import ha_schema
-from tests.mqtt.broker import Broker, free_port, retained, start_broker
+from tests.mqtt.broker import Broker, free_port, make_tls_files, retained, start_broker
 from tests.mqtt.standins import MapBox, StandInHandler, room
 
 pytestmark = pytest.mark.timeout(60)
@@ -124,8 +125,8 @@ def test_login_with_the_password_works_and_a_wrong_one_is_one_clear_line(tmp_pat
         handler, maps = StandInHandler(), MapBox(room())
         with bridge(b, handler, maps, username="drone", password="s3cret") as ok:
             assert ok.connected
-            assert retained(b.port, "assistant_drone/availability", username="drone", password="s3cret") == {
-                "assistant_drone/availability": "online"}
+            wait_until(lambda: retained(b.port, "assistant_drone/availability", 0.3, username="drone",
+                                        password="s3cret") == {"assistant_drone/availability": "online"}, 10, "online")
         for login in ({"username": "drone", "password": "wrong"}, {}):
             with pytest.raises(MqttError) as err:
                 with bridge(b, handler, maps, **login):
@@ -147,3 +148,23 @@ def test_an_unreachable_broker_is_retried_in_the_background(tmp_path):  # type: 
                 "assistant_drone/availability": "online"}, 10, "online")
     finally:
         b.close()
+
+
+def test_tls_with_the_brokers_ca_and_a_refusal_without_it(tmp_path):  # type: ignore[no-untyped-def]
+    ca, cert, key = make_tls_files(tmp_path / "tls")
+    with start_broker(tmp_path / "tls-broker", users={"drone": "pw"}, tls=(ca, cert, key)) as b:
+        handler = StandInHandler()
+        settings = BridgeSettings("127.0.0.1", b.port, T, "drone", "pw", tls=True, ca_file=str(ca))
+        good = MqttBridge(settings, handler, MapBox(room()), period_s=0.1)
+        good.start(timeout_s=10)
+        try:
+            assert good.connected
+        finally:
+            good.close()
+        # the system CA store does not know this broker's CA: the handshake fails, nothing connects
+        plain_ca = MqttBridge(replace(settings, ca_file=None), handler, MapBox(room()), period_s=0.1)
+        plain_ca.start(timeout_s=2)
+        try:
+            assert not plain_ca.connected
+        finally:
+            plain_ca.close()

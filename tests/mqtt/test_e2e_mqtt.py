@@ -8,10 +8,12 @@ dock (battery_low, landed_away, aborted); a wrong password stops the daemon with
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 import signal
 import subprocess
 import sys
+import threading
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -19,6 +21,7 @@ from typing import Any
 import pytest
 
 from tests.companion.e2e import Flight, wait_until
+from tests.companion.test_e2e_daemon import collect_events
 from tests.helpers.sitl import REPO_ROOT
 from tests.mqtt.broker import Broker, Listener, start_broker
 
@@ -41,7 +44,7 @@ def mqtt_config(broker: Broker, tmp: Path, password: str = USERS["drone"]) -> di
 def daemon(f: Flight) -> Iterator[subprocess.Popen[bytes]]:
     """``companion run`` in its own process group; killed (SIGKILL) on the way out if still running."""
     out = open(f.tmp / "daemon.out", "wb")  # noqa: SIM115 - the child keeps its own descriptor
-    proc = subprocess.Popen([sys.executable, "-m", "companion", "-v", "run", "--config", str(f.config_path),
+    proc = subprocess.Popen([sys.executable, "-m", "companion", "run", "--config", str(f.config_path),
                              "--map", f.map_path], cwd=REPO_ROOT, env=dict(os.environ, PYTHONPATH=str(REPO_ROOT)),
                             stdout=out, stderr=subprocess.STDOUT, start_new_session=True)
     out.close()
@@ -76,9 +79,16 @@ def test_a_button_press_flies_the_mission_and_the_last_will_says_offline(flight_
                 button = f"homeassistant/button/{BASE}/goto_armchair/config"
                 wait_until(lambda: listener.messages(button), 10, "the armchair button")
                 wait_until(lambda: listener.last(f"{BASE}/state") == "idle", 10, "idle")
+                records: list[dict[str, Any]] = []
+                threading.Thread(target=collect_events, args=(str(f.tmp / "control.sock"), records),
+                                 daemon=True).start()
+                wait_until(lambda: records, 10, "the control socket's event stream")
                 press(listener, "goto/armchair")
                 wait_until(lambda: listener.last(f"{BASE}/last_command") == "goto armchair: accepted", 10,
                            f"the command accepted: {listener.last(f'{BASE}/last_command')}")
+                # one command path: the press went through the command gate, logged with its source
+                wait_until(lambda: any(r.get("kind") == "command" and r.get("source") == "mqtt" for r in records),
+                           10, "the gate's command record")
                 wait_until(lambda: "delivered" in event_types(listener), 120, f"delivered:\n{output(f)}")
                 wait_until(lambda: listener.last(f"{BASE}/last_result") == "completed: completed", 90,
                            f"the mission's end:\n{output(f)}")
@@ -94,8 +104,6 @@ def test_a_button_press_flies_the_mission_and_the_last_will_says_offline(flight_
                 os.killpg(proc.pid, signal.SIGKILL)  # the daemon dies without a word: the broker sends the will
                 proc.wait(10)
                 wait_until(lambda: listener.last(f"{BASE}/availability") == "offline", 10, "the last will")
-            events = (f.log_dir() / "events.jsonl").read_text()
-            assert '"source": "mqtt"' in events  # the command went through the gate, logged with its source
         finally:
             listener.close()
 
@@ -114,7 +122,10 @@ def test_a_battery_fault_lands_away_and_notifies(flight_factory, tmp_path):  # t
                 press(listener, "goto/bedside")
                 wait_until(lambda: listener.last(f"{BASE}/state") == "outbound", 90, f"outbound:\n{output(f)}")
                 assert f.watcher is not None
-                f.watcher.inject_fault("sag:2.5")
+                watcher, dock = f.watcher, f.room_map.dock
+                wait_until(lambda: math.dist(watcher.final().position_m[:2], dock[:2]) > 1.5, 60,
+                           "the vehicle 1.5 m from the dock")  # so that it lands away from it
+                watcher.inject_fault("sag:2.5")
                 wait_until(lambda: "aborted" in event_types(listener), 90, f"aborted:\n{output(f)}")
                 assert event_types(listener) == ["battery_low", "landed_away", "aborted"], event_types(listener)
                 away = listener.events(f"{BASE}/event")[1]
