@@ -7,6 +7,7 @@
   companion run --config FILE [--map MAP]
   companion console [--socket PATH]
   companion report LOG_DIR
+  companion token [--config FILE] [--rotate]
 
 Exit status of ``fly``: 0 completed, 1 aborted by a failsafe (or the operator), 2 bad input or refused
 before arming (nothing armed). Every error is one line on stderr.
@@ -27,6 +28,7 @@ from typing import Any
 
 from companion import sdnotify
 from companion.clock import MonotonicClock
+from companion.command_gate import GatedHandler, TokenBucket
 from companion.config import Config, ConfigError, load_config
 from companion.control import ControlError, ControlServer
 from companion.dialects import DialectError, detect_dialect, make_dialect
@@ -37,6 +39,8 @@ from companion.summary_table import print_summary, summary_file_rows
 from companion.supervisor import MISSION_STALL_S, supervise
 from companion.telemetry import Telemetry
 from companion.transport import LinkError
+from companion.web.auth import TokenError
+from companion.web.errors import WebError
 from mission.errors import MapError, MissionError
 from mission.roommap import load_map
 
@@ -79,6 +83,9 @@ def _parser() -> argparse.ArgumentParser:
     con.add_argument("rest", nargs=argparse.REMAINDER)
     rep = sub.add_parser("report", help="flight report of a log folder", add_help=False)
     rep.add_argument("rest", nargs=argparse.REMAINDER)
+    tok = sub.add_parser("token", help="print the household token of the web page (docs/web.md)")
+    tok.add_argument("--config", default=DEFAULT_CONFIG)
+    tok.add_argument("--rotate", action="store_true", help="replace it: the old token stops working at once")
     return p
 
 
@@ -96,8 +103,13 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command == "fly":
             return _fly(args)
+        if args.command == "token":
+            from companion.web.daemon import print_token
+
+            return print_token(load_config(args.config), args.rotate)
         return _run(args)
-    except (ConfigError, MapError, MissionError, LinkError, DialectError, ControlError, UsageError) as exc:
+    except (ConfigError, MapError, MissionError, LinkError, DialectError, ControlError, UsageError,
+            TokenError, WebError) as exc:
         print(f"companion {args.command}: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
 
@@ -138,6 +150,8 @@ class _Session:
         self.origin = origin
         self.executor: Executor | None = None
         self.server: ControlServer | None = None
+        self.limiter = TokenBucket(self.clock)  # commands per source: control socket, web page (command_gate)
+        self.web: Any = None  # companion.web.server.WebServer while `run` serves the page
 
     def open(self) -> None:
         self.link.start()
@@ -165,9 +179,20 @@ class _Session:
         self.executor = Executor(self.cfg, self.link, self.telemetry, dialect, self.room_map, self.map_path,
                                  self.events, self.clock, stop=self.stop, origin_m=self.origin,
                                  notify=sdnotify.status)
-        self.server = ControlServer(self.cfg.control_socket_path(), self.executor)
+        self.server = ControlServer(self.cfg.control_socket_path(),
+                                    GatedHandler(self.executor, "control", self.limiter, self.events))
         self.server.start()
         self.events.emit("link", f"control socket {self.server.path}")
+
+    def open_web(self) -> None:
+        """The household's page (``web.listen``; off when null), behind its own gate on the same limiter."""
+        from companion.web.daemon import start_web
+
+        executor = self.executor
+        assert executor is not None
+        self.web = start_web(self.cfg, executor, lambda: executor.room_map, self.limiter, self.events)
+        if self.web is not None:
+            self.events.emit("link", f"web page {self.web.url}")
 
     def start_flight_logs(self, place: str) -> Path:
         log_dir = Path(self.cfg.logs.dir) / flight_dir_name(self.room_map.name, place)
@@ -177,6 +202,8 @@ class _Session:
         return log_dir
 
     def close(self) -> None:
+        if self.web is not None:
+            self.web.close()
         if self.server is not None:
             self.server.close()
         if self.executor is not None:
@@ -272,6 +299,7 @@ def _run(args: argparse.Namespace) -> int:
     watchdog = sdnotify.Watchdog(startup_grace_s=grace_s).start()
     try:
         session.open()
+        session.open_web()
         assert session.executor is not None
         executor = session.executor
         threading.Thread(target=_warm_up_planner, args=(session,), name="planner-warm-up", daemon=True).start()

@@ -110,6 +110,14 @@ class LogsConfig:
 
 
 @dataclass(frozen=True)
+class WebConfig:
+    """The household's page (docs/web.md): ``listen: null`` turns it off; a LAN address must be written here."""
+
+    listen: str | None = "127.0.0.1:8080"  # HOST:PORT
+    token_file: str | None = None  # default: $STATE_DIRECTORY/web-token or ~/.local/state/companion/web-token
+
+
+@dataclass(frozen=True)
 class Config:
     link: LinkConfig = LinkConfig()
     frame: FrameConfig = FrameConfig()
@@ -120,6 +128,7 @@ class Config:
     control: ControlConfig = ControlConfig()
     logs: LogsConfig = LogsConfig()
     vehicle: VehicleConfig = VehicleConfig()
+    web: WebConfig = WebConfig()
     source: str = "<defaults>"
     vehicle_model: Vehicle = field(default_factory=default_vehicle)  # loaded from vehicle.file
 
@@ -131,11 +140,19 @@ class Config:
             return str(Path(runtime.split(":")[0]) / "control.sock")
         return f"/tmp/companion-{os.getuid()}/control.sock"
 
+    def web_token_path(self) -> str:
+        if self.web.token_file:
+            return self.web.token_file
+        state = os.environ.get("STATE_DIRECTORY")
+        if state:
+            return str(Path(state.split(":")[0]) / "web-token")
+        return str(Path.home() / ".local" / "state" / "companion" / "web-token")
+
 
 _SECTIONS: dict[str, type] = {
     "link": LinkConfig, "frame": FrameConfig, "mission": MissionConfig, "setpoints": SetpointConfig,
     "planner": PlannerSettings, "safety": SafetyConfig, "control": ControlConfig, "logs": LogsConfig,
-    "vehicle": VehicleConfig,
+    "vehicle": VehicleConfig, "web": WebConfig,
 }
 # keys that now come from the vehicle file: a clear error instead of two disagreeing numbers
 _MOVED = {("safety", "battery_reserve_pct"): "battery.reserve_pct",
@@ -198,11 +215,23 @@ def parse_config(data: Any, source: str = "<memory>") -> Config:
         vehicle = default_vehicle() if vehicle_file is None else load_vehicle(vehicle_file)
     except VehicleError as exc:
         raise ConfigError(f"{source}: vehicle.file: {exc}") from None
+    web = sections.get("web")
+    if web is not None and web.listen is not None:
+        parse_listen(web.listen, f"{source}: web.listen")
     safety = sections.get("safety", SafetyConfig())
     sections["safety"] = replace(safety, battery_reserve_pct=vehicle.battery.reserve_pct,
                                  battery_capacity_wh=vehicle.battery.energy_j / 3600.0,
                                  hover_power_w=vehicle.hover_power_w)
     return Config(**sections, source=source, vehicle_model=vehicle)
+
+
+def parse_listen(text: str, where: str = "web.listen") -> tuple[str, int]:
+    """``"127.0.0.1:8080"`` or ``"[::1]:8080"`` -> (host, port); :class:`ConfigError` (one line) otherwise."""
+    host, sep, port_text = text.rpartition(":")
+    host = host[1:-1] if host.startswith("[") and host.endswith("]") else host
+    if not sep or not host or not port_text.isdigit() or not 1 <= int(port_text) <= 65535:
+        raise ConfigError(f"{where}: must be HOST:PORT with a port 1..65535 (got {text!r})")
+    return host, int(port_text)
 
 
 def _section(source: str, section: str, cls: type, raw: dict[str, Any]) -> Any:
