@@ -4,7 +4,9 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test venv bench lint clean
+CHROMIUM := /usr/bin/chromium
+
+.PHONY: demo test venv bench lint clean chromium
 
 $(STAMP): pyproject.toml
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "error: $(PYTHON) not found (Python 3.11 is required)"; exit 2; }
@@ -15,8 +17,18 @@ $(STAMP): pyproject.toml
 
 venv: $(STAMP)
 
+# The web tests drive the system's Chromium (Debian's package); Playwright never downloads a browser.
+chromium:
+	@if [ ! -x $(CHROMIUM) ]; then \
+	  echo "make: $(CHROMIUM) is missing: apt-get install -y chromium (for tests/web)"; \
+	  { DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium >/dev/null 2>&1 || \
+	    { apt-get update -q >/dev/null 2>&1 && DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium >/dev/null; }; } \
+	  || { echo "error: could not install chromium with apt-get (root and Debian's package lists are needed); the web tests need $(CHROMIUM)" >&2; exit 2; }; \
+	  [ -x $(CHROMIUM) ] || { echo "error: apt-get ran but $(CHROMIUM) is still missing" >&2; exit 2; }; \
+	fi
+
 # pytest exits 5 when it collected no tests: a broken suite, never a pass.
-test: $(STAMP)
+test: $(STAMP) chromium
 	@$(PY) -m pytest -n 2 --durations=15 $(PYTEST_ARGS); rc=$$?; \
 	if [ $$rc -eq 5 ]; then echo "make test: pytest collected no tests; the suite is broken" >&2; fi; exit $$rc
 

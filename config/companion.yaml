@@ -51,3 +51,6 @@ control:
   socket: null                        # default: $RUNTIME_DIRECTORY/control.sock or /tmp/companion-<uid>/control.sock
 logs:
   dir: logs
+web:                                  # the household's page (docs/web.md), served by `companion run`
+  listen: 127.0.0.1:8080              # HOST:PORT; a LAN address (e.g. 192.168.1.20:8080) only when written here; null = off
+  token_file: null                    # default: $STATE_DIRECTORY/web-token or ~/.local/state/companion/web-token

@@ -166,6 +166,8 @@ class Flight:
             "control": {"socket": str(self.tmp / "control.sock")},
             "logs": {"dir": str(self.tmp / "logs")},
             "mission": {"hover_s": 2.0},
+            # `companion run` serves the page (default 127.0.0.1:8080): one port per instance, 28000+N
+            "web": {"listen": f"127.0.0.1:{28000 + instance}", "token_file": str(self.tmp / "web-token")},
         }
         for section, values in (config or {}).items():
             cfg.setdefault(section, {}).update(values)
