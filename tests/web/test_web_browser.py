@@ -77,8 +77,8 @@ def test_page_refuses_without_token_and_flies_to_the_armchair_showing_each_state
     assert page.locator("#battery").inner_text().startswith("Battery ")
     records = [json.loads(line) for d in daemon.logs.iterdir() for line in (d / "events.jsonl").open()]
     commands = [r for r in records if r["kind"] == "command" and r.get("source")]
-    assert [(r["source"], r["message"].split(": ", 1)[1]) for r in commands] == [
-        ("web 127.0.0.1", "goto armchair: accepted")]
+    assert [(r["source"], r["message"]) for r in commands] == [
+        ("web 127.0.0.1", "mission asked by web 127.0.0.1: goto armchair")]
 
     history = page.goto(daemon.url + "history")
     assert history is not None and history.status == 200

@@ -24,7 +24,8 @@ def test_defaults_listen_on_loopback_8080() -> None:
 
 @pytest.mark.parametrize(("web", "error"), [
     ({"listen": "8080"}, "cfg.yaml: web.listen: must be HOST:PORT with a port 1..65535 (got '8080')"),
-    ({"listen": "127.0.0.1:99999"}, "cfg.yaml: web.listen: must be HOST:PORT with a port 1..65535 (got '127.0.0.1:99999')"),
+    ({"listen": "127.0.0.1:99999"},
+     "cfg.yaml: web.listen: must be HOST:PORT with a port 1..65535 (got '127.0.0.1:99999')"),
     ({"listen": ":8080"}, "cfg.yaml: web.listen: must be HOST:PORT with a port 1..65535 (got ':8080')"),
     ({"listen": 8080}, "cfg.yaml: web.listen: must be a non-empty string (got 8080)"),
     ({"port": 8080}, "cfg.yaml: web.port: unknown key (expected one of listen, token_file)"),

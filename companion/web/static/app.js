@@ -16,7 +16,7 @@
     r.classList.toggle("refused", Boolean(refused));
   }
 
-  async function send(cmd) {
+  async function send(cmd, okText) {
     try {
       const resp = await fetch("/api/command", {
         method: "POST", headers: { "Content-Type": "application/json" }, body: JSON.stringify(cmd),
@@ -24,7 +24,7 @@
       });
       if (resp.status === 401) { showReply("Not allowed: open the page with the household link again.", true); return; }
       const reply = await resp.json();
-      if (reply.ok) showReply("OK", false);
+      if (reply.ok) showReply(okText, false);
       else showReply(`Not now: ${reply.error}`, true);
     } catch (e) {
       showReply("The drone's computer does not answer.", true);
@@ -101,16 +101,16 @@
       b.type = "button";
       b.dataset.place = p.name;
       b.textContent = `Bring it to ${p.words}`;
-      b.addEventListener("click", () => send({ cmd: "goto", place: p.name }));
+      b.addEventListener("click", () => send({ cmd: "goto", place: p.name }, `On its way to ${p.words}`));
       box.appendChild(b);
     }
   }
 
   async function start() {
-    $("come-back").addEventListener("click", () => send({ cmd: "abort" }));
+    $("come-back").addEventListener("click", () => send({ cmd: "abort" }, "Coming back to the dock"));
     $("land").addEventListener("click", () => { $("confirm").hidden = false; $("land-yes").focus(); });
     $("land-no").addEventListener("click", () => { $("confirm").hidden = true; });
-    $("land-yes").addEventListener("click", () => { $("confirm").hidden = true; send({ cmd: "land" }); });
+    $("land-yes").addEventListener("click", () => { $("confirm").hidden = true; send({ cmd: "land" }, "Landing where it is"); });
     try {
       const resp = await fetch("/api/map", { credentials: "same-origin" });
       const map = (await resp.json()).map;

@@ -52,7 +52,6 @@
     fact(dl, "Distance flown", number(s.flown_length_m, 1, "m"));
     fact(dl, "Energy", typeof s.energy_j === "number" ? `${(s.energy_j / 3600).toFixed(2)} Wh` : null);
     fact(dl, "Battery at the end", number(s.battery_pct_end, 0, "%"));
-    fact(dl, "Closest to anything", number(s.min_clearance_m, 2, "m"));
     if (s.failsafes && s.failsafes.length) fact(dl, "Safety stops", s.failsafes.join(", ").replace(/_/g, " "));
     li.append(h, result, dl);
     if (f.plots.length) {
@@ -60,7 +59,6 @@
       plots.className = "plots";
       for (const p of f.plots) {
         const img = document.createElement("img");
-        img.loading = "lazy";
         img.alt = PLOT_WORDS[p] || p;
         img.src = `/api/flights/${encodeURIComponent(f.name)}/plots/${encodeURIComponent(p)}`;
         plots.appendChild(img);

@@ -45,7 +45,9 @@ const TopView = (() => {
       for (const p of map.places) {
         const [px, py] = this.xy(p.position_m);
         this.places[p.name] = el("circle", { class: "place", cx: px, cy: py, r: 16, "data-place": p.name }, svg);
-        const label = el("text", { x: px + 22, y: py + 9 }, svg);
+        const right = px > map.size_m[0] * S * 0.7; // keep labels near the east wall inside the room
+        const label = el("text", { x: right ? px - 24 : px + 24, y: py + 13, "text-anchor": right ? "end" : "start" },
+                         svg);
         label.textContent = p.name.replace(/_/g, " ");
       }
       this.heading = el("line", { class: "heading", x1: 0, y1: 0, x2: 0, y2: 0, visibility: "hidden" }, svg);

@@ -1,0 +1,216 @@
+"""What the household's page costs the setpoint stream: jitter and CPU while flying, with and without clients.
+
+One ``companion run`` daemon (its page on) flies the SITL (sitl_sim, PX4 dialect, speedup 1) dock -> place
+-> dock several times. Flights alternate between two arms, in the same run:
+
+- ``none``: nobody connected to the page;
+- ``web``: two WebSocket clients on ``/ws`` (status at 5 Hz, every event record) and a page-like poller
+  asking ``/api/status`` and ``/api/plan`` once a second, all with the household token.
+
+Per flight it takes the streamer's own interval statistics from the flight's ``summary.json``
+(|interval - period| p50 and p99) and the daemon's CPU from ``/proc`` between the start of the outbound
+leg and the landing. It prints both arms side by side, their medians, the p99 difference and the ratios.
+
+    .venv/bin/python bench/web_jitter.py [--rounds 3] [--place armchair] [--instance 64] [--json out.json]
+
+Instance 64 (tests/helpers/sitl.py's port arithmetic): UDP 14604, 14644, 18634, 24614, the page on 28064.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import os
+import signal
+import statistics
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from companion.control import request  # noqa: E402
+
+APARTMENT = ROOT / "config" / "rooms" / "apartment.yaml"
+
+
+def _proc_cpu_s(pid: int) -> float:
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def _wait(cond: Any, timeout_s: float, what: str) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not cond():
+        if time.monotonic() > deadline:
+            raise RuntimeError(f"timed out waiting for {what}")
+        time.sleep(0.1)
+
+
+def _state(sock: str) -> str:
+    try:
+        return str(request(sock, {"cmd": "status"}, 2.0)["status"]["state"])
+    except (OSError, ValueError, KeyError):
+        return "?"
+
+
+class Clients:
+    """Two WebSocket clients and a poller, in a thread with its own event loop (a phone and a tablet)."""
+
+    def __init__(self, url: str, token: str):
+        self.url = url
+        self.token = token
+        self.messages = 0
+        self.polls = 0
+        self._stop: asyncio.Event | None = None
+        self._loop: asyncio.AbstractEventLoop | None = None
+        self._thread = threading.Thread(target=self._main, daemon=True)
+        self._ready = threading.Event()
+
+    def __enter__(self) -> Clients:
+        self._thread.start()
+        self._ready.wait(10)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._loop is not None and self._stop is not None:
+            self._loop.call_soon_threadsafe(self._stop.set)
+        self._thread.join(10)
+
+    def _main(self) -> None:
+        asyncio.run(self._run())
+
+    async def _run(self) -> None:
+        import aiohttp
+
+        self._loop = asyncio.get_running_loop()
+        self._stop = asyncio.Event()
+        headers = {"Authorization": f"Bearer {self.token}"}
+        async with aiohttp.ClientSession(headers=headers) as session:
+            async def listen() -> None:
+                async with session.ws_connect(self.url + "ws") as ws:
+                    async for _ in ws:
+                        self.messages += 1
+
+            async def poll() -> None:
+                assert self._stop is not None
+                while not self._stop.is_set():
+                    for path in ("api/status", "api/plan"):
+                        async with session.get(self.url + path) as r:
+                            await r.read()
+                    self.polls += 1
+                    try:
+                        await asyncio.wait_for(self._stop.wait(), 1.0)
+                    except TimeoutError:
+                        pass
+
+            tasks = [asyncio.create_task(listen()), asyncio.create_task(listen()), asyncio.create_task(poll())]
+            self._ready.set()
+            await self._stop.wait()
+            for t in tasks:
+                t.cancel()
+            await asyncio.gather(*tasks, return_exceptions=True)
+
+
+def fly_once(sock: str, daemon_pid: int, logs: Path, place: str) -> dict[str, Any]:
+    before = set(logs.iterdir()) if logs.exists() else set()
+    reply = request(sock, {"cmd": "goto", "place": place})
+    if not reply.get("ok"):
+        raise RuntimeError(f"goto refused: {reply}")
+    _wait(lambda: _state(sock) == "outbound", 300, "the outbound leg")
+    t0, c0 = time.monotonic(), _proc_cpu_s(daemon_pid)
+    _wait(lambda: _state(sock) in ("landing", "completed", "aborted", "failed", "idle"), 300, "the landing")
+    t1, c1 = time.monotonic(), _proc_cpu_s(daemon_pid)
+    _wait(lambda: _state(sock) == "idle", 120, "idle")
+    (folder,) = set(logs.iterdir()) - before
+    _wait(lambda: (folder / "summary.json").exists(), 30, "summary.json")
+    s = json.loads((folder / "summary.json").read_text())
+    return {"result": s["result"], "p50_ms": s["setpoints"]["interval_error_p50_ms"],
+            "p99_ms": s["setpoints"]["interval_error_p99_ms"], "sent": s["setpoints"]["sent"],
+            "cpu_pct_of_one_core_while_flying": 100.0 * (c1 - c0) / (t1 - t0), "flying_s": t1 - t0}
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--rounds", type=int, default=3, help="flights per arm (alternating)")
+    ap.add_argument("--place", default="armchair")
+    ap.add_argument("--instance", type=int, default=64)
+    ap.add_argument("--json")
+    args = ap.parse_args()
+    n = args.instance
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    with tempfile.TemporaryDirectory() as tmp_text:
+        tmp = Path(tmp_text)
+        port = 28000 + n
+        cfg = {"link": {"connect": f"udpin:127.0.0.1:{14540 + n}"}, "control": {"socket": str(tmp / "c.sock")},
+               "logs": {"dir": str(tmp / "logs")}, "mission": {"hover_s": 1.0},
+               "web": {"listen": f"127.0.0.1:{port}", "token_file": str(tmp / "web-token")}}
+        (tmp / "c.yaml").write_text(yaml.safe_dump(cfg))
+        sitl_log = open(tmp / "sitl.log", "wb")  # noqa: SIM115
+        sitl = subprocess.Popen([sys.executable, "-m", "sitl_sim", "--map", str(APARTMENT), "--instance", str(n),
+                                 "--gcs-port", str(24550 + n)], stdout=sitl_log, stderr=sitl_log, cwd=ROOT, env=env,
+                                start_new_session=True)
+        daemon_out = open(tmp / "daemon.out", "wb")  # noqa: SIM115
+        daemon = subprocess.Popen([sys.executable, "-m", "companion", "run", "--config", str(tmp / "c.yaml"), "--map",
+                                   str(APARTMENT)], stdout=daemon_out, stderr=subprocess.STDOUT, cwd=ROOT, env=env,
+                                  start_new_session=True)
+        rows: list[dict[str, Any]] = []
+        try:
+            sock = str(tmp / "c.sock")
+            _wait(lambda: os.path.exists(sock) and (tmp / "web-token").exists(), 90, "the daemon")
+            _wait(lambda: request(sock, {"cmd": "status"})["status"]["link"]["connected"], 60, "the link")
+            token = (tmp / "web-token").read_text().strip()
+            url = f"http://127.0.0.1:{port}/"
+            for i in range(args.rounds):
+                for arm in (("none", "web") if i % 2 == 0 else ("web", "none")):
+                    if arm == "web":
+                        with Clients(url, token) as clients:
+                            row = fly_once(sock, daemon.pid, tmp / "logs", args.place)
+                        row["ws_messages"], row["polls"] = clients.messages, clients.polls
+                    else:
+                        row = fly_once(sock, daemon.pid, tmp / "logs", args.place)
+                    row["arm"], row["round"] = arm, i
+                    rows.append(row)
+                    print(f"round {i} {arm:4s}: {row['result']:9s} p50 {row['p50_ms']:.3f} ms"
+                          f"  p99 {row['p99_ms']:.3f} ms"
+                          f"  CPU {row['cpu_pct_of_one_core_while_flying']:.1f} %"
+                          + (f"  ({row['ws_messages']} WebSocket messages, {row['polls']} polls)"
+                             if arm == "web" else ""), flush=True)
+        finally:
+            for p in (daemon, sitl):
+                if p.poll() is None:
+                    os.killpg(p.pid, signal.SIGTERM)
+            for p in (daemon, sitl):
+                try:
+                    p.wait(60)
+                except subprocess.TimeoutExpired:
+                    os.killpg(p.pid, signal.SIGKILL)
+            sitl_log.close()
+            daemon_out.close()
+
+    def med(arm: str, key: str) -> float:
+        return statistics.median(r[key] for r in rows if r["arm"] == arm)
+
+    out = {k: {arm: med(arm, k) for arm in ("none", "web")}
+           for k in ("p50_ms", "p99_ms", "cpu_pct_of_one_core_while_flying")}
+    d99 = out["p99_ms"]["web"] - out["p99_ms"]["none"]
+    cpu = out["cpu_pct_of_one_core_while_flying"]
+    print(f"median p99: none {out['p99_ms']['none']:.3f} ms, web {out['p99_ms']['web']:.3f} ms "
+          f"(difference {d99:+.3f} ms, ratio {out['p99_ms']['web'] / out['p99_ms']['none']:.2f}); "
+          f"CPU while flying: none {cpu['none']:.1f} %, web {cpu['web']:.1f} % (ratio {cpu['web'] / cpu['none']:.2f})")
+    print(f"target: the page moves p99 by at most 0.5 ms: {'met' if d99 <= 0.5 else 'NOT met'}")
+    if args.json:
+        Path(args.json).write_text(json.dumps({"flights": rows, "medians": out, "p99_difference_ms": d99}, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
