@@ -16,8 +16,8 @@ The arithmetic that keeps one test's streams out of another test's sockets (N, M
 - the API stream 14540+N reaches another socket only at 14580+M with M = N-40 (another instance's API
   bind, read as commands), never at 18570+M (N would be 4030+M) nor at 24550+M. So no two instances 40
   apart may run at once: the SITL suite uses 0..19, the companion suite 25..29, the operator suite 72..79,
-  the web suite 60..63 (not 45..49: 14540+45 is instance 5's API bind). A daemon's web page (TCP) listens
-  on 28000+N, outside every range above and below the ephemeral ports.
+  the web suite 60..63 and bench/web_jitter.py 64 (not 45..49: 14540+45 is instance 5's API bind). A
+  daemon's web page (TCP) listens on 28000+N, outside every range above and below the ephemeral ports.
 - the ground-station stream 24550+N is inside no other range (24550 > 19569) and below Linux's ephemeral
   ports (32768..60999), so only instance N's own ground station receives it.
 - 14550, PX4's shared ground-station port, is instance 10's API port: no test uses instance 10, and a test

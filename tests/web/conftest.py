@@ -116,12 +116,18 @@ def _env() -> dict[str, str]:
 
 
 @pytest.fixture
-def daemon(tmp_path: Path, web_instance: int) -> Iterator[Daemon]:
+def daemon_config() -> dict[str, Any]:
+    """Config sections for the daemon (a test module may override this fixture)."""
+    return DAEMON_CONFIG
+
+
+@pytest.fixture
+def daemon(tmp_path: Path, web_instance: int, daemon_config: dict[str, Any]) -> Iterator[Daemon]:
     """SITL + `companion run` serving its page on 127.0.0.1:28000+N; stopped with SIGTERM, must exit 0."""
     from tests.companion.e2e import Flight
 
     port = WEB_PORT_BASE + web_instance
-    config = {**DAEMON_CONFIG, "web": {"listen": f"127.0.0.1:{port}",
+    config = {**daemon_config, "web": {"listen": f"127.0.0.1:{port}",
                                       "token_file": str(tmp_path / "state" / "web-token")}}
     f = Flight(tmp_path, web_instance, APARTMENT, config=config).start_sitl()
     out_path = tmp_path / "daemon.out"

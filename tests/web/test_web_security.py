@@ -14,11 +14,16 @@ import pytest
 
 from companion.control import request
 from tests.companion.e2e import wait_until
-from tests.web.conftest import Daemon
+from tests.web.conftest import DAEMON_CONFIG, Daemon
 
 pytestmark = [pytest.mark.sitl, pytest.mark.timeout(400)]
 
-GOTO = {"cmd": "goto", "place": "armchair"}
+GOTO = {"cmd": "goto", "place": "kitchen"}  # the farthest place: the attacks happen while it flies
+
+
+@pytest.fixture
+def daemon_config() -> dict[str, Any]:
+    return {**DAEMON_CONFIG, "mission": {"hover_s": 8.0}}
 
 
 async def attack(url: str, token: str) -> Counter[int]:
@@ -49,7 +54,8 @@ async def attack(url: str, token: str) -> Counter[int]:
 async def post(url: str, token: str, obj: Any) -> tuple[int, Any]:
     async with aiohttp.ClientSession(headers={"Authorization": f"Bearer {token}"}) as session, \
             session.post(url + "api/command", json=obj) as r:
-        return r.status, await r.json()
+        body = await r.read()
+        return r.status, json.loads(body) if r.content_type == "application/json" else body
 
 
 async def flood_valid(url: str, token: str, n: int) -> Counter[int]:
@@ -71,8 +77,8 @@ def test_attacks_are_refused_nothing_flies_and_the_mission_in_progress_completes
     wait_until(lambda: request(daemon.socket_path, {"cmd": "status"})["status"]["link"]["connected"], 30, "link")
     idle = asyncio.run(attack(daemon.url, old))
     assert set(idle) <= {401, 400, 403, 413, 415}, idle
-    assert idle[401] == 245 and idle[400] == 10 and idle[413] == 10 and idle[403] == 10 and idle[415] == 10
-    assert state(daemon) == "idle" and not any(daemon.logs.iterdir())  # no mission was even started
+    assert idle[401] == 250 and idle[400] == 10 and idle[413] == 10 and idle[403] == 10 and idle[415] == 10
+    assert state(daemon) == "idle" and not daemon.logs.exists()  # no mission was even started
 
     assert asyncio.run(post(daemon.url, old, GOTO)) == (200, {"ok": True})
     wait_until(lambda: state(daemon) == "outbound", 180, "the mission outbound")
@@ -80,7 +86,7 @@ def test_attacks_are_refused_nothing_flies_and_the_mission_in_progress_completes
     assert rotated.returncode == 0, rotated.stderr
     new = rotated.stdout.strip()
     assert new != old and daemon.token() == new
-    assert asyncio.run(post(daemon.url, old, {"cmd": "land"}))[0] == 401  # replay with the rotated token
+    assert asyncio.run(post(daemon.url, old, {"cmd": "land"})) == (401, b"401: Unauthorized\n")  # the replay
     flying = asyncio.run(attack(daemon.url, old))  # now even the "valid" token of the attack is the old one
     assert set(flying) == {401}, flying
     valid = asyncio.run(flood_valid(daemon.url, new, 100))
@@ -90,10 +96,10 @@ def test_attacks_are_refused_nothing_flies_and_the_mission_in_progress_completes
     wait_until(lambda: state(daemon) == "idle", 180, "the mission's end")
     (folder,) = list(daemon.logs.iterdir())  # one mission flew: the one asked for
     summary = json.loads((folder / "summary.json").read_text())
-    assert summary["result"] == "completed" and summary["place"] == "armchair", summary
+    assert summary["result"] == "completed" and summary["place"] == "kitchen", summary
     records = [json.loads(line) for line in (folder / "events.jsonl").open()]
     gated = [r for r in records if r["kind"] == "command" and r.get("source")]
-    assert gated[0]["message"] == "mission asked by web 127.0.0.1: goto armchair"
+    assert gated[0]["message"] == "mission asked by web 127.0.0.1: goto kitchen"
     assert not any(r.get("ok") for r in gated), gated  # nothing else got through
     web_refusals = [r for r in gated[1:] if r["source"].startswith("web")]
     assert len(web_refusals) == 100 and {r["verdict"] for r in web_refusals} == {"refused", "rate_limited"}
