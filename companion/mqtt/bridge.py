@@ -27,7 +27,6 @@ from typing import Any
 import paho.mqtt.client as paho
 from paho.mqtt.enums import CallbackAPIVersion
 
-from companion.clock import Clock
 from companion.command_gate import HOUSEHOLD_COMMANDS, CommandLog, GatedHandler, TokenBucket
 from companion.commands import MissionCommand, RequestError, parse_request
 from companion.config import MqttConfig
@@ -322,13 +321,14 @@ class MqttBridge:
             self.client.publish(topic, text, qos=QOS, retain=True)
 
 
-def start_for_daemon(cfg: MqttConfig, inner: Handler, room_map: Callable[[], RoomMap], log: CommandLog,
-                     clock: Clock) -> MqttBridge | None:
+def start_for_daemon(cfg: MqttConfig, inner: Handler, room_map: Callable[[], RoomMap], limiter: TokenBucket,
+                     log: CommandLog) -> MqttBridge | None:
     """``companion run``: the bridge on the executor behind the command gate (source ``mqtt``, household
-    commands only), connected; None when ``mqtt.host`` is not set. Raises :class:`MqttError`."""
+    commands only, the daemon's shared limiter), connected; None when ``mqtt.host`` is not set. Raises
+    :class:`MqttError`."""
     if cfg.host is None:
         return None
-    gate = GatedHandler(inner, "mqtt", TokenBucket(clock), log, allowed=HOUSEHOLD_COMMANDS)
+    gate = GatedHandler(inner, "mqtt", limiter, log, allowed=HOUSEHOLD_COMMANDS)
     bridge = MqttBridge(settings_from_config(cfg), gate, room_map)
     bridge.start(timeout_s=START_TIMEOUT_S)
     return bridge

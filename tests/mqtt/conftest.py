@@ -31,9 +31,9 @@ def listener(broker: Broker) -> Iterator[Listener]:
         got.close()
 
 
-# SITL instances for the MQTT end-to-end tests: 60..64 (tests/helpers/sitl.py has the port arithmetic: their API
-# streams 14600..14604 would reach instances 20..24, which nobody uses, and nothing 40 above them exists).
-_INSTANCES = (60, 61, 62, 63, 64)
+# SITL instances for the MQTT end-to-end tests: 85..89 (tests/helpers/sitl.py has the port arithmetic: their API
+# streams 14625..14629 would reach instances 45..49, which nobody uses, and nothing runs 40 above them).
+_INSTANCES = (85, 86, 87, 88, 89)
 
 
 def _ports_free(n: int) -> bool:
