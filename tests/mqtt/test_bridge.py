@@ -10,7 +10,10 @@ from dataclasses import replace
 
 import pytest
 
+from companion.clock import ManualClock
+from companion.command_gate import HOUSEHOLD_COMMANDS, GatedHandler, TokenBucket
 from companion.commands import Abort, Goto, Land, Reply
+from companion.control import Handler
 from companion.mqtt.bridge import BridgeSettings, MqttBridge, MqttError
 from companion.mqtt.topics import Topics, place_id
 from companion.status import MissionStatus, VehicleStatus
@@ -25,7 +28,7 @@ T = Topics()
 
 
 @contextmanager
-def bridge(broker: Broker, handler: StandInHandler, maps: MapBox, **login: str) -> Iterator[MqttBridge]:
+def bridge(broker: Broker, handler: Handler, maps: MapBox, **login: str) -> Iterator[MqttBridge]:
     b = MqttBridge(BridgeSettings("127.0.0.1", broker.port, T, login.get("username"), login.get("password")),
                    handler, maps, period_s=0.1)
     b.start(timeout_s=10)
@@ -168,3 +171,21 @@ def test_tls_with_the_brokers_ca_and_a_refusal_without_it(tmp_path):  # type: ig
             assert not plain_ca.connected
         finally:
             plain_ca.close()
+
+
+def test_presses_take_the_command_gate_a_flood_is_rate_limited(broker, listener):  # type: ignore[no-untyped-def]
+    inner = StandInHandler()
+    clock = ManualClock()  # no refill while the test runs: exactly the burst gets through
+    gate = GatedHandler(inner, "mqtt", TokenBucket(clock, rate_per_s=1.0, burst=3), inner.events,
+                        allowed=HOUSEHOLD_COMMANDS)
+    records: list[dict] = []  # type: ignore[type-arg]
+    inner.events.subscribe(records.append)
+    with bridge(broker, gate, MapBox(room())):
+        for _ in range(5):
+            listener.publish("assistant_drone/command/land", "PRESS")
+        wait_until(lambda: sum(r["kind"] == "command" for r in records) == 5, 10, "five command records")
+        assert inner.submitted == [Land()] * 3
+        assert [r["verdict"] for r in records if r["kind"] == "command"] == ["accepted"] * 3 + ["rate_limited"] * 2
+        assert all(r["source"] == "mqtt" for r in records if r["kind"] == "command")
+        wait_until(lambda: (listener.last("assistant_drone/last_command") or "").startswith(
+            "land: refused: land: too many commands from mqtt"), 10, "the refusal in Last command")
