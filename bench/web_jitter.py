@@ -4,8 +4,8 @@ One ``companion run`` daemon (its page on) flies the SITL (sitl_sim, PX4 dialect
 -> dock several times. Flights alternate between two arms, in the same run:
 
 - ``none``: nobody connected to the page;
-- ``web``: two WebSocket clients on ``/ws`` (status at 5 Hz, every event record) and a page-like poller
-  asking ``/api/status`` and ``/api/plan`` once a second, all with the household token.
+- ``web``: two WebSocket clients on ``/ws`` (status at 5 Hz and on every state change, every event record),
+  one of them doing what the page's script does: ``/api/map`` once, ``/api/plan`` at every state change.
 
 Per flight it takes the streamer's own interval statistics from the flight's ``summary.json``
 (|interval - period| p50 and p99) and the daemon's CPU from ``/proc`` between the start of the outbound
@@ -95,24 +95,21 @@ class Clients:
         self._stop = asyncio.Event()
         headers = {"Authorization": f"Bearer {self.token}"}
         async with aiohttp.ClientSession(headers=headers) as session:
-            async def listen() -> None:
+            async def listen(page: bool) -> None:
+                last_state = None
                 async with session.ws_connect(self.url + "ws") as ws:
-                    async for _ in ws:
+                    async for msg in ws:
                         self.messages += 1
+                        data = json.loads(msg.data)
+                        if page and data["type"] == "status" and data["status"]["state"] != last_state:
+                            last_state = data["status"]["state"]
+                            async with session.get(self.url + "api/plan") as r:  # what app.js does
+                                await r.read()
+                            self.polls += 1
 
-            async def poll() -> None:
-                assert self._stop is not None
-                while not self._stop.is_set():
-                    for path in ("api/status", "api/plan"):
-                        async with session.get(self.url + path) as r:
-                            await r.read()
-                    self.polls += 1
-                    try:
-                        await asyncio.wait_for(self._stop.wait(), 1.0)
-                    except TimeoutError:
-                        pass
-
-            tasks = [asyncio.create_task(listen()), asyncio.create_task(listen()), asyncio.create_task(poll())]
+            async with session.get(self.url + "api/map") as r:  # the page's first load
+                await r.read()
+            tasks = [asyncio.create_task(listen(True)), asyncio.create_task(listen(False))]
             self._ready.set()
             await self._stop.wait()
             for t in tasks:
@@ -182,7 +179,7 @@ def main() -> int:
                     print(f"round {i} {arm:4s}: {row['result']:9s} p50 {row['p50_ms']:.3f} ms"
                           f"  p99 {row['p99_ms']:.3f} ms"
                           f"  CPU {row['cpu_pct_of_one_core_while_flying']:.1f} %"
-                          + (f"  ({row['ws_messages']} WebSocket messages, {row['polls']} polls)"
+                          + (f"  ({row['ws_messages']} WebSocket messages, {row['polls']} plan requests)"
                              if arm == "web" else ""), flush=True)
         finally:
             for p in (daemon, sitl):
