@@ -24,7 +24,7 @@ from aiohttp import web
 
 from companion.command_gate import GatedHandler, Verdict
 from companion.commands import Abort, Goto, Hold, Land, MapUpdate, RequestError, parse_request
-from companion.mission_state import AT_REST, MissionState
+from companion.mission_state import AT_REST
 from companion.web import flights
 from companion.web.auth import TokenStore
 from companion.web.live import LiveFeed, status_message
@@ -83,8 +83,10 @@ def _presented_token(request: web.Request) -> str | None:
 async def headers_middleware(request: web.Request, handler: Handler) -> web.StreamResponse:
     try:
         response = await handler(request)
-    except web.HTTPException as exc:
-        response = exc
+    except web.HTTPException as exc:  # 404, 405, ...: the same headers, still raised
+        for k, v in SECURITY_HEADERS.items():
+            exc.headers.setdefault(k, v)
+        raise
     for k, v in SECURITY_HEADERS.items():
         response.headers.setdefault(k, v)
     return response
@@ -177,8 +179,7 @@ async def api_draw_plots(request: web.Request) -> web.Response:
     folder = flights.find_flight(ctx.logs_dir, name)
     if folder is None:
         return _error(404, "no such flight")
-    state = MissionState(ctx.gate.status().state)
-    if state not in AT_REST:
+    if ctx.gate.status().state not in {s.value for s in AT_REST}:
         return _error(409, "plots are drawn when the drone is not flying")
     if name in ctx.reports:
         return web.json_response({"ok": True, "drawing": True}, status=202)
@@ -201,6 +202,8 @@ async def _draw(ctx: WebContext, name: str, folder: Path) -> None:
             err = b"timed out"
         if proc.returncode != 0:
             log.warning("web: companion report %s failed: %s", folder, err.decode(errors="replace").strip())
+    except OSError as exc:
+        log.warning("web: cannot run companion report for %s: %s", folder, exc)
     finally:
         ctx.reports.discard(name)
 

@@ -38,7 +38,10 @@ def in_order(seen: list[str], wanted: list[str]) -> bool:
 
 def until(page: Any, js: str, timeout_s: float, what: str) -> None:
     """Poll a JavaScript expression in the page (the page's CSP forbids Playwright's in-page eval polling)."""
-    wait_until(lambda: bool(page.evaluate(js)), timeout_s, what, period_s=0.1)
+    try:
+        wait_until(lambda: bool(page.evaluate(js)), timeout_s, what, period_s=0.1)
+    except AssertionError as exc:  # say what the page showed instead
+        raise AssertionError(f"{exc}; the page's steps: {steps(page)}") from None
 
 
 def words_are(page: Any, text: str, timeout_s: float) -> None:
@@ -69,10 +72,11 @@ def test_page_refuses_without_token_and_flies_to_the_armchair_showing_each_state
     armchair.click()
     words_are(page, "Flying to the armchair", 180)
     until(page, "document.getElementById('drone').getAttribute('visibility') === 'visible' && "
-                           "document.querySelector('#map .plan').getAttribute('points').length > 0", 20, "the page")
+                "document.querySelector('#map .plan').getAttribute('points').length > 0", 20,
+          "the drone and the plan on the top view")
     shot(page, tmp_path, "web-flying.png")
-    until(page, "[...document.querySelectorAll('#steps li')].some(li => "
-                           "li.textContent === 'Back on the dock')", 180, "the page")
+    until(page, "[...document.querySelectorAll('#steps li')].some(li => li.textContent === 'Back on the dock')",
+          180, "Back on the dock")
     assert in_order(steps(page), FLIGHT_WORDS), steps(page)
     assert page.locator("#battery").inner_text().startswith("Battery ")
     records = [json.loads(line) for d in daemon.logs.iterdir() for line in (d / "events.jsonl").open()]
@@ -88,8 +92,8 @@ def test_page_refuses_without_token_and_flies_to_the_armchair_showing_each_state
     wait_until(lambda: request(daemon.socket_path, {"cmd": "status"})["status"]["state"] == "idle", 20, "idle")
     card.get_by_role("button", name="Draw the plots").click()
     until(page, "document.querySelectorAll('#flights > li:first-child .plots img').length === 6 && "
-                           "[...document.querySelectorAll('#flights > li:first-child .plots img')]"
-                           ".every(i => i.complete && i.naturalWidth > 0)", 240, "the page")
+                "[...document.querySelectorAll('#flights > li:first-child .plots img')]"
+                ".every(i => i.complete && i.naturalWidth > 0)", 240, "six plots loaded")
     shot(page, tmp_path, "web-history.png")
 
 
@@ -107,7 +111,8 @@ def test_land_now_asks_first_then_lands_where_it_is(daemon: Daemon, browser: Any
     shot(page, tmp_path, "web-land-confirm.png")
     assert request(daemon.socket_path, {"cmd": "status"})["status"]["state"] == "outbound"  # asked, not landed
     page.get_by_role("button", name="Yes, land now").click()
-    until(page, "document.getElementById('words').textContent.startsWith('Stopped: operator land')", 90, "the page")
+    until(page, "document.getElementById('words').textContent.startsWith('Stopped: operator land')", 90,
+          "Stopped: operator land")
     assert in_order(steps(page), ["Flying to the bedside", "Landing", "Stopped: operator land"]), steps(page)
     status = request(daemon.socket_path, {"cmd": "status"})["status"]
     assert not status["vehicle"]["armed"] and status["vehicle"]["landed_state"] == "ON_GROUND"
