@@ -15,21 +15,24 @@ from companion.status import MissionStatus
 
 _XYZ = re.compile(r"^\s*-?\d+(\.\d*)?\s*,\s*-?\d+(\.\d*)?\s*,\s*-?\d+(\.\d*)?\s*$")
 
-# what the drone does about each failsafe reason of companion.failsafe, in words
-_FAILSAFE_WORDS = {
-    "heartbeat_lost": "Lost contact with the flight controller: landing",
-    "telemetry_stale": "Lost track of its position: landing",
+# what happened, for each failsafe reason of companion.failsafe
+_CAUSE_WORDS = {
+    "heartbeat_lost": "Lost contact with the flight controller",
+    "telemetry_stale": "Lost track of its position",
     "fc_failsafe": "The flight controller took over",
     "mode_takeover": "A pilot took over",
-    "battery_low": "Battery low: landing where it is",
-    "predicted_breach": "Too close to something: finding another way",
-    "tracking_error": "Off its path: finding another way",
-    "path_blocked": "The way is blocked: finding another way",
-    "planner_failure": "No way through: landing where it is",
+    "battery_low": "Battery low",
+    "predicted_breach": "Too close to something",
+    "tracking_error": "Off its path",
+    "path_blocked": "The way is blocked",
+    "planner_failure": "No way through",
 }
-# failsafe reasons this module does not know (added later, e.g. by sensing): the action says the verb
-_ACTION_WORDS = {"hold": "Waiting", "yield": "Waiting", "replan": "Finding another way", "land": "Landing",
-                 "disarm": "Stopping the motors"}
+# what the drone does about it (companion.failsafe.Action values); a yield says it in the cause
+_ACTION_WORDS = {"hold": "waiting", "replan": "finding another way", "land": "landing where it is",
+                 "disarm": "stopping the motors", "yield": ""}
+# a reason this module does not know (added later, e.g. by sensing): the action's verb and the detail
+_UNKNOWN_VERBS = {"hold": "Waiting", "yield": "Waiting", "replan": "Finding another way", "land": "Landing",
+                  "disarm": "Stopping the motors"}
 
 
 def place_words(place: str | None) -> str:
@@ -43,10 +46,11 @@ def place_words(place: str | None) -> str:
 
 
 def _failsafe_words(reason: str, action: str | None, detail: str) -> str:
-    known = _FAILSAFE_WORDS.get(reason)
-    if known is not None:
-        return known
-    verb = _ACTION_WORDS.get(action or "", "Waiting")
+    cause = _CAUSE_WORDS.get(reason)
+    if cause is not None:
+        doing = _ACTION_WORDS.get(action or "", "")
+        return f"{cause}: {doing}" if doing else cause
+    verb = _UNKNOWN_VERBS.get(action or "", "Waiting")
     what = detail.strip().rstrip(".") or reason.replace("_", " ")
     return f"{verb}: {what}"
 

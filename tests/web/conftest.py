@@ -33,7 +33,7 @@ PHONE = {"width": 390, "height": 844}  # CSS pixels of a common phone
 WEB_INSTANCES = (60, 61, 62, 63)
 WEB_PORT_BASE = 28000
 APARTMENT = REPO_ROOT / "config" / "rooms" / "apartment.yaml"
-DAEMON_CONFIG = {"mission": {"hover_s": 1.0}, "planner": {"iterations": 300}}
+DAEMON_CONFIG = {"mission": {"hover_s": 1.0}}  # the default planner budget: paths with more room
 
 
 def _port_free(port: int, kind: int) -> bool:

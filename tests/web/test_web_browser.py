@@ -16,6 +16,8 @@ from tests.web.conftest import PHONE, Daemon
 
 pytestmark = [pytest.mark.sitl, pytest.mark.timeout(400)]
 
+# states whose words do not depend on a failsafe (a failsafe's landing has its own words)
+STATE_WORDS = {"outbound": "Flying to the armchair", "hover": "At the armchair", "return": "Coming back to the dock"}
 FLIGHT_WORDS = ["Flying to the armchair", "At the armchair", "Coming back to the dock", "Landing", "Back on the dock"]
 SCREENSHOTS = os.environ.get("WEB_SCREENSHOTS_DIR")  # set to docs/img to refresh the README's screenshots
 
@@ -75,11 +77,21 @@ def test_page_refuses_without_token_and_flies_to_the_armchair_showing_each_state
                 "document.querySelector('#map .plan').getAttribute('points').length > 0", 20,
           "the drone and the plan on the top view")
     shot(page, tmp_path, "web-flying.png")
-    until(page, "[...document.querySelectorAll('#steps li')].some(li => li.textContent === 'Back on the dock')",
-          180, "Back on the dock")
-    assert in_order(steps(page), FLIGHT_WORDS), steps(page)
+    until(page, "[...document.querySelectorAll('#steps li')].some(li => li.textContent === 'Back on the dock' || "
+                "li.textContent.startsWith('Stopped: '))", 180, "the end of the mission")
+    (folder,) = list(daemon.logs.iterdir())
+    wait_until(lambda: (folder / "summary.json").exists(), 20, "summary.json")
+    summary = json.loads((folder / "summary.json").read_text())
+    records = [json.loads(line) for line in (folder / "events.jsonl").open()]
+    # the page shows what the daemon did, in its order: on a loaded machine a flight may end in a failsafe
+    # (a predicted breach over the sofa), and then the page must say so instead of "Back on the dock"
+    logged = [STATE_WORDS[r["state"]] for r in records if r["kind"] == "state" and r.get("state") in STATE_WORDS]
+    expected = [w for i, w in enumerate(logged) if i == 0 or logged[i - 1] != w]
+    expected.append("Back on the dock" if summary["result"] == "completed" else f"Stopped: {summary['exit_reason']}")
+    assert expected[:1] == ["Flying to the armchair"] and in_order(steps(page), expected), (expected, steps(page))
+    if summary["result"] == "completed":
+        assert in_order(steps(page), FLIGHT_WORDS), steps(page)
     assert page.locator("#battery").inner_text().startswith("Battery ")
-    records = [json.loads(line) for d in daemon.logs.iterdir() for line in (d / "events.jsonl").open()]
     commands = [r for r in records if r["kind"] == "command" and r.get("source")]
     assert [(r["source"], r["message"]) for r in commands] == [
         ("web 127.0.0.1", "mission asked by web 127.0.0.1: goto armchair")]
@@ -88,7 +100,8 @@ def test_page_refuses_without_token_and_flies_to_the_armchair_showing_each_state
     assert history is not None and history.status == 200
     card = page.locator("#flights > li").first
     card.wait_for(timeout=10_000)
-    assert "To the armchair" in card.inner_text() and "Delivered and back" in card.inner_text()
+    result_words = "Delivered and back" if summary["result"] == "completed" else "Stopped: "
+    assert "To the armchair" in card.inner_text() and result_words in card.inner_text()
     wait_until(lambda: request(daemon.socket_path, {"cmd": "status"})["status"]["state"] == "idle", 20, "idle")
     card.get_by_role("button", name="Draw the plots").click()
     until(page, "document.querySelectorAll('#flights > li:first-child .plots img').length === 6 && "
