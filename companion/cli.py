@@ -9,6 +9,7 @@
   companion report LOG_DIR
   companion teach NAME [--z-m Z] [--replace] [--socket PATH]
   companion frame check [--landmark NAME] [--tolerance-m M] [--socket PATH]
+  companion token [--config FILE] [--rotate]
 
 Exit status of ``fly``: 0 completed, 1 aborted by a failsafe (or the operator), 2 bad input or refused
 before arming (nothing armed). Every error is one line on stderr.
@@ -31,16 +32,20 @@ from typing import Any
 from companion import sdnotify
 from companion.autopilot_clock import AutopilotClock
 from companion.clock import Clock, MonotonicClock
+from companion.command_gate import GatedHandler, TokenBucket
 from companion.config import Config, ConfigError, load_config
 from companion.control import ControlError, ControlServer
 from companion.dialects import DialectError, detect_dialect, make_dialect
 from companion.executor import EXIT_BAD_INPUT, Executor, Outcome
 from companion.flightlog import EventLog, flight_dir_name, write_json
 from companion.link import MavLink, connect, load_signing_key
+from companion.mqtt.bridge import MqttBridge, MqttError, start_for_daemon
 from companion.summary_table import print_summary, summary_file_rows
 from companion.supervisor import MISSION_STALL_S, supervise
 from companion.telemetry import Telemetry
 from companion.transport import LinkError
+from companion.web.auth import TokenError
+from companion.web.errors import WebError
 from mission.errors import MapError, MissionError
 from mission.roommap import load_map
 
@@ -95,6 +100,9 @@ def _parser() -> argparse.ArgumentParser:
     for name, text in (("teach", "store where the drone is now as a place (daemon)"),
                        ("frame", "frame check: is the map where the drone says it is (daemon)")):
         sub.add_parser(name, help=text, add_help=False).add_argument("rest", nargs=argparse.REMAINDER)
+    tok = sub.add_parser("token", help="print the household token of the web page (docs/web.md)")
+    tok.add_argument("--config", default=DEFAULT_CONFIG)
+    tok.add_argument("--rotate", action="store_true", help="replace it: the old token stops working at once")
     return p
 
 
@@ -116,8 +124,13 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command == "fly":
             return _fly(args)
+        if args.command == "token":
+            from companion.web.daemon import print_token
+
+            return print_token(load_config(args.config), args.rotate)
         return _run(args)
-    except (ConfigError, MapError, MissionError, LinkError, DialectError, ControlError, UsageError) as exc:
+    except (ConfigError, MapError, MissionError, LinkError, DialectError, ControlError, UsageError,
+            TokenError, WebError, MqttError) as exc:
         print(f"companion {args.command}: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
 
@@ -173,6 +186,9 @@ class _Session:
         self.executor: Executor | None = None
         self.server: ControlServer | None = None
         self.sensor_link: MavLink | None = None
+        self.limiter = TokenBucket(self.clock)  # commands per source: control socket, web page (command_gate)
+        self.web: Any = None  # companion.web.server.WebServer while `run` serves the page
+        self.mqtt: MqttBridge | None = None
 
     def open(self) -> None:
         self.link.start()
@@ -201,7 +217,8 @@ class _Session:
                                  self.events, self.clock, stop=self.stop, origin_m=self.origin,
                                  notify=sdnotify.status)
         self._wire_sensing(self.executor)
-        self.server = ControlServer(self.cfg.control_socket_path(), self.executor)
+        self.server = ControlServer(self.cfg.control_socket_path(),
+                                    GatedHandler(self.executor, "control", self.limiter, self.events))
         self.server.start()
         self.events.emit("link", f"control socket {self.server.path}")
 
@@ -224,6 +241,16 @@ class _Session:
         forward = "forwarded to the flight controller" if self.cfg.sensing.forward else "not forwarded"
         self.events.emit("sensing", f"sensing on: obstacle scans from the autopilot link and {url} ({forward})")
 
+    def open_web(self) -> None:
+        """The household's page (``web.listen``; off when null), behind its own gate on the same limiter."""
+        from companion.web.daemon import start_web
+
+        executor = self.executor
+        assert executor is not None
+        self.web = start_web(self.cfg, executor, lambda: executor.room_map, self.limiter, self.events)
+        if self.web is not None:
+            self.events.emit("link", f"web page {self.web.url}")
+
     def start_flight_logs(self, place: str) -> Path:
         log_dir = Path(self.cfg.logs.dir) / flight_dir_name(self.room_map.name, place)
         log_dir.mkdir(parents=True, exist_ok=True)
@@ -232,6 +259,10 @@ class _Session:
         return log_dir
 
     def close(self) -> None:
+        if self.mqtt is not None:
+            self.mqtt.close()
+        if self.web is not None:
+            self.web.close()
         if self.server is not None:
             self.server.close()
         if self.executor is not None:
@@ -317,6 +348,14 @@ def _warm_up_planner(session: _Session) -> None:
         session.events.emit("plan", f"planner ready (compiled kernels loaded in {took:.2f} s)")
 
 
+def _asked_by(recent: list[dict[str, Any]], place: str) -> str | None:
+    """The source of the accepted goto that started this mission (the command gate's record), if any."""
+    for r in reversed(recent):
+        if r.get("kind") == "command" and r.get("cmd") == "goto" and r.get("ok") and r.get("source"):
+            return str(r["source"]) if r.get("message", "").endswith(f"goto {place}: accepted") else None
+    return None
+
+
 def _run(args: argparse.Namespace) -> int:
     cfg = _configure(args)
     map_path = args.map or cfg.mission.map
@@ -329,8 +368,11 @@ def _run(args: argparse.Namespace) -> int:
     watchdog = sdnotify.Watchdog(startup_grace_s=grace_s).start()
     try:
         session.open()
+        session.open_web()
         assert session.executor is not None
         executor = session.executor
+        session.mqtt = start_for_daemon(cfg.mqtt, executor, lambda: executor.room_map, session.limiter,
+                                        session.events)
         threading.Thread(target=_warm_up_planner, args=(session,), name="planner-warm-up", daemon=True).start()
         sdnotify.ready()
         while not session.stop.is_set():
@@ -338,7 +380,10 @@ def _run(args: argparse.Namespace) -> int:
             place = executor.next_goto(0.5)
             if place is None:
                 continue
+            asked = _asked_by(session.events.recent, place)  # logged while idle: before this flight's log opened
             log_dir = session.start_flight_logs(place)
+            if asked is not None:
+                session.events.emit("command", f"mission asked by {asked}: goto {place}", source=asked, cmd="goto")
             result: list[Outcome] = []
             worker = threading.Thread(target=lambda p=place, d=log_dir, r=result: r.append(executor.fly(p, d)),
                                       name="mission", daemon=True)

@@ -128,8 +128,30 @@ class ControlConfig:
 
 
 @dataclass(frozen=True)
+class MqttConfig:
+    """Home Assistant over MQTT (companion/mqtt/); off while ``host`` is None."""
+
+    host: str | None = None
+    port: int = 1883
+    username: str | None = None
+    password_file: str | None = None  # a file holding the password (first line), mode 0600
+    tls: bool = False  # TLS to the broker, checked against the system's CA store (or ca_file)
+    ca_file: str | None = None  # a PEM CA bundle for a broker with a private CA (implies tls)
+    discovery_prefix: str = "homeassistant"
+    base_topic: str = "assistant_drone"
+
+
+@dataclass(frozen=True)
 class LogsConfig:
     dir: str = "logs"
+
+
+@dataclass(frozen=True)
+class WebConfig:
+    """The household's page (docs/web.md): ``listen: null`` turns it off; a LAN address must be written here."""
+
+    listen: str | None = "127.0.0.1:8080"  # HOST:PORT
+    token_file: str | None = None  # default: $STATE_DIRECTORY/web-token or ~/.local/state/companion/web-token
 
 
 @dataclass(frozen=True)
@@ -144,6 +166,8 @@ class Config:
     logs: LogsConfig = LogsConfig()
     vehicle: VehicleConfig = VehicleConfig()
     sensing: SensingSettings = SensingSettings()
+    web: WebConfig = WebConfig()
+    mqtt: MqttConfig = MqttConfig()
     source: str = "<defaults>"
     vehicle_model: Vehicle = field(default_factory=default_vehicle)  # loaded from vehicle.file
 
@@ -155,11 +179,19 @@ class Config:
             return str(Path(runtime.split(":")[0]) / "control.sock")
         return f"/tmp/companion-{os.getuid()}/control.sock"
 
+    def web_token_path(self) -> str:
+        if self.web.token_file:
+            return self.web.token_file
+        state = os.environ.get("STATE_DIRECTORY")
+        if state:
+            return str(Path(state.split(":")[0]) / "web-token")
+        return str(Path.home() / ".local" / "state" / "companion" / "web-token")
+
 
 _SECTIONS: dict[str, type] = {
     "link": LinkConfig, "frame": FrameConfig, "mission": MissionConfig, "setpoints": SetpointConfig,
     "planner": PlannerSettings, "safety": SafetyConfig, "control": ControlConfig, "logs": LogsConfig,
-    "vehicle": VehicleConfig,
+    "vehicle": VehicleConfig, "web": WebConfig, "mqtt": MqttConfig,
 }
 # keys that now come from the vehicle file: a clear error instead of two disagreeing numbers
 _MOVED = {("safety", "battery_reserve_pct"): "battery.reserve_pct",
@@ -182,6 +214,7 @@ _RANGES: dict[tuple[str, str], tuple[float, float]] = {
     ("planner", "replan_hs_iterations"): (0, 100000),
     ("mission", "arrival_radius_m"): (0.01, 5.0),
     ("safety", "person_clearance_m"): (0.0, 5.0),
+    ("mqtt", "port"): (1, 65535),
 }
 _CHOICES = {
     ("link", "dialect"): ("auto", "px4", "ardupilot"),
@@ -221,11 +254,16 @@ def parse_config(data: Any, source: str = "<memory>") -> Config:
         if not isinstance(raw, dict):
             raise ConfigError(f"{source}: {key}: must be a mapping (got {raw!r})")
         sections[key] = _section(source, key, _SECTIONS[key], raw)
+    if "mqtt" in sections:
+        _check_mqtt(source, sections["mqtt"])
     vehicle_file = sections.get("vehicle", VehicleConfig()).file
     try:
         vehicle = default_vehicle() if vehicle_file is None else load_vehicle(vehicle_file)
     except VehicleError as exc:
         raise ConfigError(f"{source}: vehicle.file: {exc}") from None
+    web = sections.get("web")
+    if web is not None and web.listen is not None:
+        parse_listen(web.listen, f"{source}: web.listen")
     safety = sections.get("safety", SafetyConfig())
     sections["safety"] = replace(safety, battery_reserve_pct=vehicle.battery.reserve_pct,
                                  battery_capacity_wh=vehicle.battery.energy_j / 3600.0,
@@ -264,6 +302,15 @@ def parse_sensing(raw: Any, source: str, person_clearance_m: float) -> SensingSe
     return SensingSettings(**own, perception=perception)
 
 
+def parse_listen(text: str, where: str = "web.listen") -> tuple[str, int]:
+    """``"127.0.0.1:8080"`` or ``"[::1]:8080"`` -> (host, port); :class:`ConfigError` (one line) otherwise."""
+    host, sep, port_text = text.rpartition(":")
+    host = host[1:-1] if host.startswith("[") and host.endswith("]") else host
+    if not sep or not host or not port_text.isdigit() or not 1 <= int(port_text) <= 65535:
+        raise ConfigError(f"{where}: must be HOST:PORT with a port 1..65535 (got {text!r})")
+    return host, int(port_text)
+
+
 def _section(source: str, section: str, cls: type, raw: dict[str, Any]) -> Any:
     defaults = cls()
     types = {f.name: f.type for f in fields(cls)}
@@ -288,6 +335,17 @@ def _section(source: str, section: str, cls: type, raw: dict[str, Any]) -> Any:
             if values[name] <= 0 and name not in ("yaw_deg",):
                 raise ConfigError(f"{source}: {where}: must be > 0 (got {value!r})")
     return replace(defaults, **values)
+
+
+def _check_mqtt(source: str, mqtt: MqttConfig) -> None:
+    """Topic roots that MQTT can publish under, and a password only with a user name."""
+    for key in ("discovery_prefix", "base_topic"):
+        value = getattr(mqtt, key)
+        if any(c in value for c in "+#\0") or value.startswith("/") or value.endswith("/") or "//" in value:
+            raise ConfigError(f"{source}: mqtt.{key}: must be a topic without wildcards (+ #) and without "
+                              f"leading, trailing or double slashes (got {value!r})")
+    if mqtt.password_file is not None and mqtt.username is None:
+        raise ConfigError(f"{source}: mqtt.password_file: needs mqtt.username (got {mqtt.password_file!r})")
 
 
 def _coerce(source: str, where: str, type_text: str, value: Any) -> Any:
