@@ -32,8 +32,9 @@ from companion.status import MissionStatus
 
 MAX_PLACE_CHARS = 64  # a place name or "X,Y,Z"; longer is not a place
 UNSAFE_DURING_FAILSAFE = frozenset({CommandName.GOTO})
+# the control socket (the operator's, mode 0660): missions, map updates, teaching and the frame check
 MISSION_COMMANDS = frozenset({CommandName.GOTO, CommandName.HOLD, CommandName.LAND, CommandName.ABORT,
-                              CommandName.MAP_UPDATE})
+                              CommandName.MAP_UPDATE, CommandName.TEACH, CommandName.FRAME_CHECK})
 HOUSEHOLD_COMMANDS = frozenset({CommandName.GOTO, CommandName.HOLD, CommandName.LAND, CommandName.ABORT})
 
 DEFAULT_RATE_PER_S = 1.0  # sustained commands per second and source
