@@ -106,11 +106,23 @@ class LineTrajectory:
                                 self.yaw_rad)
 
 
+def capped_velocity(trajectory: Trajectory, tau_s: float, velocity_m_s: np.ndarray) -> np.ndarray:
+    """``velocity_m_s`` scaled down to the trajectory's position-dependent speed cap around ``tau_s`` (the
+    map's slow zones: ``mission.trajectory.Trajectory.speed_cap_at``); unchanged without a cap."""
+    cap_at = getattr(trajectory, "speed_cap_at", None)
+    if cap_at is None:
+        return velocity_m_s
+    cap = float(cap_at(tau_s))
+    speed = float(np.linalg.norm(velocity_m_s))
+    return velocity_m_s * (cap / speed) if speed > cap else velocity_m_s
+
+
 class TrajectorySource:
     """Follow a timed trajectory from clock time ``t0_s``; holds its end point after ``duration_s``.
 
     ``yaw_mode``: "path" turns the nose along the horizontal velocity (kept when slow, so it stays finite);
-    "fixed" keeps ``yaw_rad``.
+    "fixed" keeps ``yaw_rad``. The velocity feed-forward never exceeds the trajectory's speed cap (slow
+    zones), whatever the trajectory's own velocity says.
     """
 
     def __init__(self, trajectory: Trajectory, t0_s: float, yaw_rad: float, yaw_mode: str = "fixed",
@@ -134,7 +146,7 @@ class TrajectorySource:
         tau = min(max(t_s - self.t0_s, 0.0), d)
         s = self.trajectory.sample(tau)
         vel = np.zeros(3) if t_s - self.t0_s >= d else np.asarray(s.velocity_m_s, dtype=float)
-        return np.asarray(s.position_m, dtype=float), vel
+        return np.asarray(s.position_m, dtype=float), capped_velocity(self.trajectory, tau, vel)
 
     def reference_many(self, t_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Commanded positions (M, 3) and velocities (M, 3) at clock times ``t_s`` (M,), vectorised
@@ -149,12 +161,15 @@ class TrajectorySource:
             refs = [self.reference(self.t0_s + t) for t in tau]
             pos, vel = np.array([r[0] for r in refs]), np.array([r[1] for r in refs])
         vel[tau >= d] = 0.0
+        if getattr(self.trajectory, "speed_cap_m_s", None) is not None:  # a capped mission trajectory
+            vel = np.array([capped_velocity(self.trajectory, float(t), v) for t, v in zip(tau, vel, strict=True)],
+                           dtype=float).reshape(-1, 3)
         return pos, vel
 
     def sample(self, t_s: float) -> RoomSetpoint:
         tau = min(max(t_s - self.t0_s, 0.0), float(self.trajectory.duration_s))
         s = self.trajectory.sample(tau)
-        vel = np.asarray(s.velocity_m_s, dtype=float)
+        vel = capped_velocity(self.trajectory, tau, np.asarray(s.velocity_m_s, dtype=float))
         acc = np.asarray(s.acceleration_m_s2, dtype=float)
         if t_s - self.t0_s >= float(self.trajectory.duration_s):
             vel = np.zeros(3)

@@ -195,5 +195,6 @@ def hover(f: Flight, place: str, goal: Vec3) -> None:
     f.emit("state", f"arrived at {place}", position_m=list(f.position()),
            error_m=float(np.linalg.norm(np.subtract(f.position(), goal))))
     f.recorder.arrived = True
-    follow(f, HoldSource(goal, f.yaw_rad), goal, phase=Phase.HOVER, radius_m=None,
-           duration_s=f.parts.cfg.mission.hover_s)
+    place_yaw = f.parts.maps.room_map.place_yaw_rad(place)  # the map's heading for this place, if it has one
+    follow(f, HoldSource(goal, f.yaw_rad if place_yaw is None else place_yaw), goal, phase=Phase.HOVER,
+           radius_m=None, duration_s=f.parts.cfg.mission.hover_s)

@@ -23,7 +23,8 @@ class ClearanceField:
     """Fast clearance margin queries for one map and safety profile.
 
     ``margin(points)`` equals ``room_map.clearance_margin(points, profile)`` wherever that is below
-    ``influence_m - clearance``, and is at least that value elsewhere.
+    ``influence_m - clearance``, and is at least that value elsewhere, except deep inside a keep-out zone:
+    the field sees a keep-out zone as its edges (a path from outside has to cross one to get in).
     """
 
     size_m: FloatArray
@@ -43,7 +44,7 @@ class ClearanceField:
         influence = clearance + 0.05 if influence_m is None else influence_m
         nx = max(int(np.ceil(size[0] / cell_m)), 1)
         ny = max(int(np.ceil(size[1] / cell_m)), 1)
-        arrays = room_map.arrays
+        arrays = room_map.planning_arrays  # obstacles, no-overfly columns, keep-out zone edges
         n = len(arrays)
         cell_of: list[np.ndarray] = []  # (cell, obstacle) pairs, obstacle by obstacle
         if n:

@@ -14,7 +14,7 @@ from typing import NoReturn
 
 import numpy as np
 
-from .errors import MissionError
+from .errors import MapError, MissionError
 from .optim.registry import ALGORITHMS
 from .safety import PROFILES, SafetyProfile
 
@@ -95,6 +95,10 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("--map", dest="map_path",
                       help="map file (default: the plan's map_path, else <map>.yaml beside the plan or in "
                       "config/rooms)")
+
+    from .map_cli import add_map_group
+
+    add_map_group(sub, _Parser)
     return parser
 
 
@@ -215,8 +219,14 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        handler = {"plan": _cmd_plan, "bench": _cmd_bench, "plot": _cmd_plot}[args.command]
+        from .map_cli import run as _cmd_map
+
+        handler = {"plan": _cmd_plan, "bench": _cmd_bench, "plot": _cmd_plot, "map": _cmd_map}[args.command]
         return handler(args)
+    except MapError as exc:  # one line per problem
+        for problem in exc.problems:
+            print(f"mission: error: {problem.line}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     except MissionError as exc:
         print(f"mission: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

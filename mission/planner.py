@@ -11,13 +11,18 @@ seeds most of the seeded part of the population, corridors at most 15 % longer s
 ("optimiser"), else the shortest verified seed ("route-seed" or "route-smoothed"), else a route-smoothed
 spline along the corridors in order ("route-smoothed"); "none" if nothing verifies. With route seeding off
 (the seed paper's setup) there is no fallback.
+
+The trajectory obeys the map's slow zones. A profile that trades margin for speed (the low-light one,
+``SafetyProfile.tight_buffer_m``) first plans with its full clearance; only when that finds no path does it
+plan again keeping the tight clearance and time the path so that the speed never exceeds what the
+clearance at each point allows (docs/maps.md, "Night"); ``PlanResult.margin_traded`` says so.
 """
 
 from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -34,7 +39,7 @@ from .safety import NORMAL, SafetyProfile
 from .seeding import MAX_WAYPOINTS, SEED_WAYPOINTS, Seed, corridor_seeds, route_waypoint_candidates, seeded_population
 from .spline import resample_polyline
 from .trajectory import Trajectory, time_path
-from .verify import VerifyResult, dense_spline_points, verify_path
+from .verify import VerifyResult, allowed_speed_m_s, dense_spline_points, verify_path, verify_speed
 
 Progress = Callable[[int, float], bool | None]
 PATH_SPACING_M = 0.049  # the JSON path is <= 0.05 m apart even after rounding to 0.1 mm
@@ -97,6 +102,7 @@ class PlanResult:
     corridors_tried: int = 0
     optimiser_feasible: bool = False  # the optimiser's own best passed the dense check
     map_source: str = "<memory>"  # the map file the plan was made on (RoomMap.source)
+    margin_traded: bool = False  # planned with the profile's tight clearance, slower where it is tight
 
     @property
     def duration_s(self) -> float:
@@ -132,6 +138,7 @@ class PlanResult:
             "corridor": self.corridor,
             "corridors_tried": self.corridors_tried,
             "optimiser_feasible": self.optimiser_feasible,
+            "margin_traded": self.margin_traded,
             **({"map_path": self.map_source} if self.map_source != "<memory>" else {}),
         }
 
@@ -165,9 +172,40 @@ def plan_path(room_map: RoomMap, start: Point | FloatArray, goal: Point | FloatA
     profile = config.profile
     start_m = np.asarray(start, dtype=float)
     goal_m = np.asarray(goal, dtype=float)
-    room_map.check_point("start", tuple(start_m), profile)  # type: ignore[arg-type]
-    room_map.check_point("goal", tuple(goal_m), profile)  # type: ignore[arg-type]
+    room_map.check_point("start", tuple(start_m), profile.tight())  # type: ignore[arg-type]
+    room_map.check_point("goal", tuple(goal_m), profile.tight())  # type: ignore[arg-type]
     rng = rng if rng is not None else np.random.default_rng(config.seed)
+    t0 = clock()
+    result = _plan_once(room_map, start_m, goal_m, config, rng, progress, None, clock)
+    if result.feasible or not profile.trades_margin:
+        return replace(result, elapsed_s=clock() - t0)
+    tight = replace(config, profile=profile.tight())
+    traded = _plan_once(room_map, start_m, goal_m, tight, rng, progress, profile, clock)
+    if not traded.feasible:
+        return replace(result, elapsed_s=clock() - t0, evaluations=result.evaluations + traded.evaluations,
+                       reason=f"{result.reason}; with the tight clearance {profile.tight_clearance_m:.2f} m "
+                       f"too: {traded.reason}")
+    return replace(traded, profile=profile, margin_traded=True, elapsed_s=clock() - t0,
+                   evaluations=result.evaluations + traded.evaluations)
+
+
+def speed_limit_for(room_map: RoomMap, profile: SafetyProfile, trade: SafetyProfile | None,
+                    ) -> Callable[[FloatArray], FloatArray] | None:
+    """The position-dependent speed cap for timing a path planned with ``profile``: the slow zones and,
+    when ``trade`` is a profile that trades margin for speed, what the clearance allows. None when nothing
+    caps the speed."""
+    trading = trade if trade is not None and trade.trades_margin else None
+    if not room_map.slow_zones and trading is None:
+        return None
+    return lambda pts: allowed_speed_m_s(room_map, pts, profile, trading)
+
+
+def _plan_once(room_map: RoomMap, start_m: FloatArray, goal_m: FloatArray, config: PlannerConfig,
+               rng: np.random.Generator, progress: Progress | None, trade: SafetyProfile | None,
+               clock: Callable[[], float]) -> PlanResult:
+    """One planning run with ``config.profile``'s geometry; ``trade``: the profile whose margin-for-speed
+    rule times the path (the tight stage of a trading profile), or None."""
+    profile = config.profile
     t0 = clock()
     field_ = ClearanceField.build(room_map, profile)
     weights = config.weights
@@ -184,6 +222,16 @@ def plan_path(room_map: RoomMap, start: Point | FloatArray, goal: Point | FloatA
     initial = None
     if seeds:
         initial = bounds.clip(seeded_population(seeds, config.population, config.seeded_fraction, 3 * k, rng))
+    if config.seed_route and not corridors and config.profile.trades_margin:
+        # the full-clearance stage of a trading profile: no route at all, so no optimiser run either
+        points = dense_spline_points(start_m, np.linspace(start_m, goal_m, k + 2)[1:-1], goal_m)
+        check = verify_path(room_map, points, profile)
+        return PlanResult(room_map.name, config.algorithm, config.seed, False, check.length_m, float("inf"),
+                          np.linspace(start_m, goal_m, k + 2)[1:-1], resample_polyline(points, PATH_SPACING_M),
+                          0, clock() - t0, [], check.min_clearance_m, check.min_margin_m, None, 0.0,
+                          start_m, goal_m, profile, False,
+                          reason=f"no route keeps {profile.clearance_m:.2f} m clearance", candidate="none",
+                          map_source=room_map.source)
     optimizer = make_optimizer(config.algorithm, population=config.population, iterations=config.iterations,
                                hs_iterations=config.hs_iterations)
     result = optimizer.minimize(cost, bounds, rng, initial=initial, callback=progress)
@@ -205,7 +253,16 @@ def plan_path(room_map: RoomMap, start: Point | FloatArray, goal: Point | FloatA
                           reason=f"no feasible path found: {check.describe()}", candidate="none",
                           corridors_tried=len(corridors), optimiser_feasible=False, map_source=room_map.source)
     wp, points, check, candidate, corridor = chosen
-    trajectory = time_path(points, profile.v_max_m_s, profile.a_max_m_s2, profile.tilt_max_deg)
+    trajectory = time_path(points, profile.v_max_m_s, profile.a_max_m_s2, profile.tilt_max_deg,
+                           speed_limit=speed_limit_for(room_map, profile, trade))
+    speed = verify_speed(room_map, trajectory, profile, trade, tolerance_m_s=1e-6)
+    if not speed.ok:  # the timing honours the caps by construction; this is the independent check
+        return PlanResult(room_map.name, config.algorithm, config.seed, False, check.length_m, float("inf"), wp,
+                          resample_polyline(points, PATH_SPACING_M), result.evaluations,
+                          clock() - t0, list(result.history), check.min_clearance_m,
+                          check.min_margin_m, None, 0.0, start_m, goal_m, profile, bool(seeds),
+                          reason=f"the timed path is too fast: {speed.describe()}", candidate="none",
+                          corridors_tried=len(corridors), map_source=room_map.source)
     energy = flight_energy_j(trajectory, VehicleModel())
     path_cost = PathCost(room_map, start_m, goal_m, len(wp), profile, weights, field_) if len(wp) != k else cost
     elapsed = clock() - t0

@@ -1,14 +1,22 @@
 """The room map (design section 4 (docs/design.md)): YAML parsed and validated once into frozen dataclasses.
 
-Every rule violation raises :class:`MapError` whose text is one line naming the file, the key path and
-the offending value. Nothing else escapes :func:`load_map` for a bad file.
+The format (walls with doors, named obstacles, no-overfly furniture, zones, places with a heading) and its
+validation live in :mod:`mission.mapformat`; docs/maps.md describes them. A bad file raises
+:class:`MapError`, one line naming the file, the key path and the offending value; a file with several
+problems raises :class:`~mission.errors.MapErrors` (a ``MapError``) with one line per problem. Nothing
+else escapes :func:`load_map` for a bad file.
+
+Geometry for planning: the physical obstacles (``obstacles``: the map's obstacle entries in file order,
+then the walls' boxes) plus, for planning and verification only, a column over each no-overfly piece up to
+the ceiling and the edges of each keep-out zone (``planning_arrays``); keep-out zones also count with
+their exact prism distance in :meth:`RoomMap.clearance_margin`.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
@@ -17,21 +25,27 @@ import numpy as np
 import yaml
 
 from .errors import MapError
-from .geometry import Box, Cylinder, FloatArray, Obstacle, ObstacleArrays, room_interior_distance
+from .geometry import FloatArray, Obstacle, ObstacleArrays, room_interior_distance
+from .mapformat.fields import FieldParser
+from .mapformat.walls import Wall
+from .mapformat.zones import Zone, ZoneKind
 from .safety import NORMAL, SafetyProfile
 
-Point = tuple[float, float, float]
+__all__ = ["FieldParser", "MapError", "Point", "RoomMap", "load_map", "parse_map", "read_yaml_file"]
 
-_TOP_KEYS = {"name", "description", "room", "start", "goal", "places", "obstacles"}
-_ROOM_KEYS = {"size"}
-_CYLINDER_KEYS = {"shape", "name", "center", "radius", "height", "base"}
-_BOX_KEYS = {"shape", "name", "center", "size", "height", "base", "yaw_deg"}
+Point = tuple[float, float, float]
 _MAX_FILE_BYTES = 16 * 1024 * 1024
 
 
 @dataclass(frozen=True)
 class RoomMap:
-    """A validated room: its extent, named places and obstacles, in the room frame (ENU, metres)."""
+    """A validated room: its extent, named places and obstacles, in the room frame (ENU, metres).
+
+    ``obstacles`` are physical (what the vehicle can hit): the map's obstacle entries in file order, then
+    the walls' boxes. ``obstacle_names`` labels them (empty: ``obstacles[i]``); ``no_overfly`` lists the
+    indices the vehicle never flies over; ``place_yaw_deg`` the heading (room frame, CCW from east) to
+    hold at a place, for the places that give one.
+    """
 
     name: str
     size_m: Point
@@ -41,15 +55,63 @@ class RoomMap:
     goal: Point | None = None
     description: str = ""
     source: str = "<memory>"
+    obstacle_names: tuple[str, ...] = ()
+    no_overfly: tuple[int, ...] = ()
+    zones: tuple[Zone, ...] = ()
+    walls: tuple[Wall, ...] = ()
+    place_yaw_deg: Mapping[str, float] = field(default_factory=dict)
+    imported_from: Mapping[str, Any] | None = None
     _arrays: ObstacleArrays = field(init=False, repr=False, compare=False)
+    _planning: ObstacleArrays = field(init=False, repr=False, compare=False)
+    _planning_names: tuple[str, ...] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "places", MappingProxyType(dict(self.places)))
+        object.__setattr__(self, "place_yaw_deg", MappingProxyType(dict(self.place_yaw_deg)))
         object.__setattr__(self, "_arrays", ObstacleArrays.from_obstacles(self.obstacles))
+        extra: list[Obstacle] = []
+        names = [self.name_of(i) for i in range(len(self.obstacles))]
+        for i in self.no_overfly:  # the footprint up to the ceiling: grown by the clearance, never flown over
+            o = self.obstacles[i]
+            extra.append(replace(o, height_m=max(self.size_m[2] - o.base_m, o.height_m)))
+            names.append(f"{self.name_of(i)} (no_overfly)")
+        for z in self.zones:
+            if z.kind is ZoneKind.KEEP_OUT:
+                boxes = z.edge_boxes()
+                extra.extend(boxes)
+                names.extend([f"keep-out zone {z.label}"] * len(boxes))
+        planning = ObstacleArrays.from_obstacles(self.obstacles + tuple(extra)) if extra else self._arrays
+        object.__setattr__(self, "_planning", planning)
+        object.__setattr__(self, "_planning_names", tuple(names))
 
     @property
     def arrays(self) -> ObstacleArrays:
+        """The physical obstacles as arrays (collisions, sensing)."""
         return self._arrays
+
+    @property
+    def planning_arrays(self) -> ObstacleArrays:
+        """What planning and verification keep the clearance from: the physical obstacles, a column over
+        every no-overfly piece up to the ceiling and the edges of every keep-out zone."""
+        return self._planning
+
+    def name_of(self, index: int) -> str:
+        """The name of physical obstacle ``index`` (``obstacles[i]`` when it has none)."""
+        if index < len(self.obstacle_names) and self.obstacle_names[index]:
+            return self.obstacle_names[index]
+        return f"obstacles[{index}]"
+
+    def planning_name(self, index: int) -> str:
+        """The name of row ``index`` of :attr:`planning_arrays` (an obstacle, a no-overfly column, a zone)."""
+        return self._planning_names[index] if index < len(self._planning_names) else self.name_of(index)
+
+    @property
+    def keep_out_zones(self) -> tuple[Zone, ...]:
+        return tuple(z for z in self.zones if z.kind is ZoneKind.KEEP_OUT)
+
+    @property
+    def slow_zones(self) -> tuple[Zone, ...]:
+        return tuple(z for z in self.zones if z.kind is ZoneKind.SLOW)
 
     @property
     def dock(self) -> Point:
@@ -61,24 +123,56 @@ class RoomMap:
         raise MapError(self.source, "places.dock", "the map has neither places.dock nor start",
                        has_value=False)
 
+    def place_yaw_rad(self, place: str) -> float | None:
+        """The heading to hold at ``place`` (room frame, rad), or None when the place gives none."""
+        yaw = self.place_yaw_deg.get(place)
+        return None if yaw is None else math.radians(yaw)
+
     def obstacle_distance(self, points: FloatArray) -> FloatArray:
-        """Signed distance from points (..., 3) to the nearest obstacle surface (inf without obstacles)."""
+        """Signed distance from points (..., 3) to the nearest physical obstacle surface (inf without any)."""
         points = np.asarray(points, dtype=float)
         if len(self._arrays) == 0:
             return np.full(points.shape[:-1], np.inf)
         return self._arrays.sdf(points).min(axis=-1)
 
+    def keep_distance(self, points: FloatArray) -> FloatArray:
+        """Signed distance from points (..., 3) to what planning keeps clear of: obstacles, no-overfly
+        columns and keep-out zones (exact prisms), in metres (inf when there is nothing)."""
+        points = np.asarray(points, dtype=float)
+        d = np.full(points.shape[:-1], np.inf)
+        if len(self._planning):
+            d = self._planning.sdf(points).min(axis=-1)
+        for z in self.keep_out_zones:
+            d = np.minimum(d, z.sdf(points))
+        return d
+
     def clearance_margin(self, points: FloatArray, profile: SafetyProfile = NORMAL) -> FloatArray:
         """How far each point is inside the allowed space, in metres (negative: a rule is broken).
 
-        The allowed space keeps ``profile.clearance_m`` from every obstacle surface, the walls and the
-        ceiling, and stays at least ``profile.floor_m`` above the floor.
+        The allowed space keeps ``profile.clearance_m`` from every obstacle surface, no-overfly column,
+        keep-out zone, the walls and the ceiling, and stays at least ``profile.floor_m`` above the floor.
         """
         points = np.asarray(points, dtype=float)
         faces = room_interior_distance(points, np.asarray(self.size_m))
         c = profile.clearance_m
         walls = np.minimum(faces[..., [0, 1, 2, 3, 5]].min(axis=-1) - c, faces[..., 4] - profile.floor_m)
-        return np.minimum(walls, self.obstacle_distance(points) - c)
+        return np.minimum(walls, self.keep_distance(points) - c)
+
+    def surface_distance(self, points: FloatArray) -> FloatArray:
+        """Distance from points (..., 3) to the nearest surface the clearance is kept from (obstacles,
+        no-overfly columns, keep-out zones, the room's walls and ceiling; not the floor), metres."""
+        points = np.asarray(points, dtype=float)
+        faces = room_interior_distance(points, np.asarray(self.size_m))
+        return np.minimum(faces[..., [0, 1, 2, 3, 5]].min(axis=-1), self.keep_distance(points))
+
+    def speed_limit_m_s(self, points: FloatArray) -> FloatArray:
+        """The slow zones' speed cap at points (..., 3) (inf outside every slow zone), m/s."""
+        points = np.asarray(points, dtype=float)
+        cap = np.full(points.shape[:-1], np.inf)
+        for z in self.slow_zones:
+            assert z.speed_m_s is not None
+            cap = np.where(z.contains(points), np.minimum(cap, z.speed_m_s), cap)
+        return cap
 
     def is_free(self, points: FloatArray, profile: SafetyProfile = NORMAL) -> np.ndarray:
         return self.clearance_margin(points, profile) >= 0.0
@@ -106,145 +200,42 @@ class RoomMap:
     def check_point(self, key: str, point: Point, profile: SafetyProfile = NORMAL) -> None:
         """Raise MapError if ``point`` lies outside the room or breaks the clearance rules."""
         p = np.asarray(point, dtype=float)
+        shown = [float(v) for v in point]
         if np.any(p < 0.0) or np.any(p > np.asarray(self.size_m)):
-            raise MapError(self.source, key, f"lies outside the room {list(self.size_m)}", list(point))
+            raise MapError(self.source, key, f"lies outside the room {list(self.size_m)}", shown)
         faces = room_interior_distance(p, np.asarray(self.size_m))
         if faces[[0, 1, 2, 3, 5]].min() < profile.clearance_m or faces[4] < profile.floor_m:
             raise MapError(self.source, key, f"is closer than {profile.clearance_m:.2f} m to a wall or the "
-                           f"ceiling, or lower than {profile.floor_m:.2f} m", list(point))
-        if len(self.obstacles):
-            d = self._arrays.sdf(p)
-            i = int(np.argmin(d))
-            if d[i] < profile.clearance_m:
-                raise MapError(self.source, key, f"lies inside obstacles[{i}] inflated by "
-                               f"{profile.clearance_m:.2f} m (distance {d[i]:.3f} m)", list(point))
-
+                           f"ceiling, or lower than {profile.floor_m:.2f} m", shown)
+        for z in self.keep_out_zones:
+            d = float(z.sdf(p))
+            if d < profile.clearance_m:
+                raise MapError(self.source, key, f"lies inside keep-out zone {z.label} grown by "
+                               f"{profile.clearance_m:.2f} m (distance {d:.3f} m)", shown)
+        if len(self._planning):
+            dist = self._planning.sdf(p)
+            i = int(np.argmin(dist))
+            if dist[i] < profile.clearance_m:
+                name = self.planning_name(i)
+                what = (f"the no-overfly column of {name.removesuffix(' (no_overfly)')}"
+                        if name.endswith(" (no_overfly)") else name)
+                raise MapError(self.source, key, f"lies inside {what} inflated by "
+                               f"{profile.clearance_m:.2f} m (distance {dist[i]:.3f} m)", shown)
 
 
 # ----------------------------------------------------------------------------------------------------
-# Loading and validation
-
-
-class FieldParser:
-    """Typed fields of a YAML document, each failure one :class:`MapError` naming the file, key and value
-    (maps here; the SITL's world files reuse it)."""
-
-    def __init__(self, source: str):
-        self.source = source
-
-    def fail(self, key: str, message: str, value: object = None, *, has_value: bool = True) -> MapError:
-        return MapError(self.source, key, message, value, has_value=has_value)
-
-    def mapping(self, key: str, value: Any, allowed: set[str], required: set[str]) -> dict[str, Any]:
-        if not isinstance(value, dict):
-            raise self.fail(key or "<top>", f"must be a mapping, not {type(value).__name__}", value)
-        for k in value:
-            if not isinstance(k, str):
-                raise self.fail(key or "<top>", "keys must be strings", k)
-            if k not in allowed:
-                where = f"{key}.{k}" if key else k
-                raise self.fail(where, f"unknown key; expected one of {', '.join(sorted(allowed))}",
-                                has_value=False)
-        for k in sorted(required):
-            if k not in value:
-                raise self.fail(f"{key}.{k}" if key else k, "is required", has_value=False)
-        return value
-
-    def number(self, key: str, value: Any) -> float:
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise self.fail(key, f"must be a number, not {type(value).__name__}", value)
-        number = float(value)
-        if not math.isfinite(number):
-            raise self.fail(key, "must be finite", value)
-        return number
-
-    def positive(self, key: str, value: Any) -> float:
-        number = self.number(key, value)
-        if number <= 0.0:
-            raise self.fail(key, "must be > 0", value)
-        return number
-
-    def vector(self, key: str, value: Any, n: int) -> tuple[float, ...]:
-        if not isinstance(value, list | tuple) or len(value) != n:
-            raise self.fail(key, f"must be a list of {n} numbers", value)
-        return tuple(self.number(f"{key}[{i}]", v) for i, v in enumerate(value))
-
-    def text(self, key: str, value: Any) -> str:
-        if not isinstance(value, str):
-            raise self.fail(key, f"must be a string, not {type(value).__name__}", value)
-        return value
-
-    def obstacle(self, key: str, raw: Any) -> Obstacle:
-        if not isinstance(raw, dict):
-            raise self.fail(key, f"must be a mapping, not {type(raw).__name__}", raw)
-        shape = raw.get("shape")
-        if shape == "cylinder":
-            d = self.mapping(key, raw, _CYLINDER_KEYS, {"shape", "center", "radius", "height"})
-            cx, cy = self.vector(f"{key}.center", d["center"], 2)
-            base = self.number(f"{key}.base", d.get("base", 0.0))
-            if "name" in d:
-                self.text(f"{key}.name", d["name"])
-            return Cylinder((cx, cy), self.positive(f"{key}.radius", d["radius"]),
-                            self.positive(f"{key}.height", d["height"]), base)
-        if shape == "box":
-            d = self.mapping(key, raw, _BOX_KEYS, {"shape", "center", "size", "height"})
-            cx, cy = self.vector(f"{key}.center", d["center"], 2)
-            sx, sy = self.vector(f"{key}.size", d["size"], 2)
-            for i, s in enumerate((sx, sy)):
-                if s <= 0.0:
-                    raise self.fail(f"{key}.size[{i}]", "must be > 0", s)
-            if "name" in d:
-                self.text(f"{key}.name", d["name"])
-            yaw = math.radians(self.number(f"{key}.yaw_deg", d.get("yaw_deg", 0.0)))
-            return Box((cx, cy), (sx, sy), self.positive(f"{key}.height", d["height"]), yaw,
-                       self.number(f"{key}.base", d.get("base", 0.0)))
-        if "shape" not in raw:
-            raise self.fail(f"{key}.shape", "is required (cylinder or box)", has_value=False)
-        raise self.fail(f"{key}.shape", "unknown shape; expected cylinder or box", shape)
+# Loading
 
 
 def parse_map(data: Any, source: str = "<memory>", profile: SafetyProfile = NORMAL) -> RoomMap:
-    """Validate already-loaded YAML data into a :class:`RoomMap` (raises :class:`MapError`)."""
-    p = FieldParser(source)
-    top = p.mapping("", data, _TOP_KEYS, {"room"})
-    name = p.text("name", top["name"]) if "name" in top else Path(source).stem
-    description = p.text("description", top["description"]) if "description" in top else ""
-    room = p.mapping("room", top["room"], _ROOM_KEYS, {"size"})
-    size = p.vector("room.size", room["size"], 3)
-    for i, s in enumerate(size):
-        if s <= 0.0:
-            raise p.fail(f"room.size[{i}]", "must be > 0", s)
+    """Validate already-loaded YAML data into a :class:`RoomMap`.
 
-    raw_obstacles = top.get("obstacles", [])
-    if raw_obstacles is None:
-        raw_obstacles = []
-    if not isinstance(raw_obstacles, list):
-        raise p.fail("obstacles", "must be a list", raw_obstacles)
-    obstacles = tuple(p.obstacle(f"obstacles[{i}]", o) for i, o in enumerate(raw_obstacles))
-    for i, o in enumerate(obstacles):
-        cx, cy = o.center_xy_m
-        r = o.footprint_radius_m()
-        if (cx + r <= 0.0 or cx - r >= size[0] or cy + r <= 0.0 or cy - r >= size[1]
-                or o.top_m <= 0.0 or o.base_m >= size[2]):
-            raise p.fail(f"obstacles[{i}]", "lies wholly outside the room", list(o.center_xy_m))
+    Raises :class:`MapError` for one problem, :class:`~mission.errors.MapErrors` (one line per problem)
+    for several; every problem of the document is found in one pass.
+    """
+    from .mapformat.parse import parse_document
 
-    raw_places = top.get("places", {}) or {}
-    if not isinstance(raw_places, dict):
-        raise p.fail("places", "must be a mapping of name: [x, y, z]", raw_places)
-    places: dict[str, Point] = {}
-    for k, v in raw_places.items():
-        if not isinstance(k, str) or not k:
-            raise p.fail("places", "place names must be non-empty strings", k)
-        places[k] = p.vector(f"places.{k}", v, 3)  # type: ignore[assignment]
-    start = p.vector("start", top["start"], 3) if "start" in top else None
-    goal = p.vector("goal", top["goal"], 3) if "goal" in top else None
-
-    room_map = RoomMap(name=name, size_m=size, obstacles=obstacles, places=places,  # type: ignore[arg-type]
-                       start=start, goal=goal, description=description, source=source)  # type: ignore[arg-type]
-    for key, point in (("start", start), ("goal", goal), *((f"places.{k}", v) for k, v in places.items())):
-        if point is not None:
-            room_map.check_point(key, point, profile)  # type: ignore[arg-type]
-    return room_map
+    return parse_document(data, source, profile)
 
 
 def read_yaml_file(path: str | Path, what: str = "map", max_bytes: int = _MAX_FILE_BYTES) -> Any:
@@ -282,5 +273,5 @@ def read_yaml_file(path: str | Path, what: str = "map", max_bytes: int = _MAX_FI
 
 
 def load_map(path: str | Path, profile: SafetyProfile = NORMAL) -> RoomMap:
-    """Read and validate a room map file. Raises :class:`MapError` with one clear line."""
+    """Read and validate a room map file. Raises :class:`MapError` (one line per problem)."""
     return parse_map(read_yaml_file(path, "map"), str(path), profile)

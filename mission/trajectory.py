@@ -6,11 +6,17 @@ budget; a forward and a backward pass then limit the tangential acceleration so 
 (tangential and centripetal) stays within the budget ("friction circle"). The budget is
 ``min(a_max, g * sin(tilt_max))``: with ``|a| <= g sin(theta)``, the thrust tilt
 ``atan(|a_xy| / (g + a_z))`` can never exceed ``theta`` (seed Eq. 19). The trajectory starts and ends at rest.
+
+A position-dependent speed cap (``speed_limit``: the map's slow zones, the clearance a night profile
+trades for speed) lowers the limit at each table point before the passes, so the vehicle has braked to
+the cap by the first point inside a slow zone; the cap is kept in the table (``speed_cap_m_s``) for the
+setpoint stream, which never feeds forward a faster velocity (:meth:`Trajectory.speed_cap_at`).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -43,6 +49,7 @@ class Trajectory:
     time_s: FloatArray  # (N,) increasing
     accel_tangential_m_s2: FloatArray  # (N,)
     yaw_rad: FloatArray  # (N,) heading along the path (ENU, CCW from east)
+    speed_cap_m_s: FloatArray | None = None  # (N,) the position-dependent cap (None: only v_max)
 
     @property
     def duration_s(self) -> float:
@@ -51,6 +58,15 @@ class Trajectory:
     @property
     def length_m(self) -> float:
         return float(self.s_m[-1])
+
+    def speed_cap_at(self, t_s: float) -> float:
+        """The position-dependent speed cap (m/s) around time ``t_s``: the smaller of the caps at the two
+        table points around it (inf without a cap)."""
+        if self.speed_cap_m_s is None:
+            return math.inf
+        t = min(max(float(t_s), 0.0), self.duration_s)
+        i = int(np.clip(np.searchsorted(self.time_s, t, side="right") - 1, 0, len(self.s_m) - 2))
+        return float(min(self.speed_cap_m_s[i], self.speed_cap_m_s[i + 1]))
 
     def sample(self, t_s: float) -> TrajectorySample:
         """The reference at time ``t_s`` (clamped to [0, duration])."""
@@ -83,8 +99,11 @@ class Trajectory:
 
 
 def time_path(points_m: FloatArray, v_max_m_s: float, a_max_m_s2: float, tilt_max_deg: float,
-              spacing_m: float = 0.01) -> Trajectory:
-    """Time-parameterise a dense path (N, 3) so that it starts and ends at rest within the limits."""
+              spacing_m: float = 0.01, speed_limit: Callable[[FloatArray], FloatArray] | None = None,
+              ) -> Trajectory:
+    """Time-parameterise a dense path (N, 3) so that it starts and ends at rest within the limits.
+
+    ``speed_limit`` maps table positions (N, 3) to a speed cap (N,) in m/s (inf: none)."""
     if v_max_m_s <= 0 or a_max_m_s2 <= 0 or not 0 < tilt_max_deg < 90:
         raise ValueError("v_max and a_max must be > 0 and tilt_max in (0, 90) deg")
     pts = _resample(np.asarray(points_m, dtype=float), spacing_m)
@@ -104,6 +123,12 @@ def time_path(points_m: FloatArray, v_max_m_s: float, a_max_m_s2: float, tilt_ma
     kappa = np.linalg.norm(curvature, axis=1)
     a_lim = min(a_max_m_s2, GRAVITY_M_S2 * math.sin(math.radians(tilt_max_deg)))
     v_lim = np.minimum(v_max_m_s, np.sqrt(a_lim / np.maximum(kappa, 1e-9)))
+    cap = None
+    if speed_limit is not None:
+        cap = np.asarray(speed_limit(pts), dtype=float).reshape(n)
+        if np.any(cap <= 0.0) or np.any(np.isnan(cap)):
+            raise ValueError("the speed cap must be > 0 along the whole path")
+        v_lim = np.minimum(v_lim, cap)
     v = v_lim.copy()
     v[0] = v[-1] = 0.0
     step = np.diff(s)
@@ -128,7 +153,7 @@ def time_path(points_m: FloatArray, v_max_m_s: float, a_max_m_s2: float, tilt_ma
         yaw = yaw[idx]
     else:
         yaw = np.zeros(n)
-    return Trajectory(s, pts, tangent, curvature, v, t, accel_t, yaw)
+    return Trajectory(s, pts, tangent, curvature, v, t, accel_t, yaw, cap)
 
 
 def _resample(points: FloatArray, spacing_m: float) -> FloatArray:

@@ -1,7 +1,10 @@
 """The independent dense check: every point of a path, at most 1 cm apart, keeps the clearances.
 
-It uses the map's exact signed distances to every obstacle (no broad phase, no cost-function shortcuts),
-so a bug in the optimised cost cannot make an unsafe path look feasible.
+It uses the map's exact signed distances to every obstacle, every no-overfly column (the piece's footprint
+up to the ceiling) and every keep-out zone (its exact prism) (no broad phase, no cost-function shortcuts),
+so a bug in the optimised cost cannot make an unsafe path look feasible. :func:`verify_speed` checks a timed
+trajectory against the slow zones and, for a profile that trades margin for speed, against the speed its
+clearance allows (docs/maps.md, "Night").
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ from .geometry import FloatArray, room_interior_distance
 from .roommap import RoomMap
 from .safety import NORMAL, SafetyProfile
 from .spline import SplineBatch
+from .trajectory import Trajectory
 
 DENSE_SPACING_M = 0.01
 NEAR_M = 3.0  # distances beyond this are reported as this (they break no clearance rule)
@@ -28,6 +32,7 @@ class VerifyResult:
     worst_point_m: tuple[float, float, float]
     max_spacing_m: float
     points_checked: int
+    worst_what: str = ""  # what is nearest at the worst point: an obstacle's name, "wall", "ceiling", ...
 
     def describe(self) -> str:
         if self.ok:
@@ -35,7 +40,8 @@ class VerifyResult:
         if self.max_spacing_m > DENSE_SPACING_M + 1e-9:
             return f"points {self.max_spacing_m:.3f} m apart, more than {DENSE_SPACING_M} m"
         x, y, z = self.worst_point_m
-        return f"clearance broken by {-self.min_margin_m:.3f} m at ({x:.2f}, {y:.2f}, {z:.2f})"
+        near = f" near {self.worst_what}" if self.worst_what else ""
+        return f"clearance broken by {-self.min_margin_m:.3f} m at ({x:.2f}, {y:.2f}, {z:.2f}){near}"
 
 
 def dense_spline_points(start_m: FloatArray, waypoints_m: FloatArray, goal_m: FloatArray,
@@ -73,7 +79,8 @@ def verify_path(room_map: RoomMap, points_m: FloatArray, profile: SafetyProfile 
     margins = np.empty(len(pts))
     clear = np.empty(len(pts))
     size = np.asarray(room_map.size_m, dtype=float)
-    arrays = room_map.arrays
+    arrays = room_map.planning_arrays
+    zones = room_map.keep_out_zones
     c = profile.clearance_m
     for i in range(0, len(pts), chunk):
         block = pts[i:i + chunk]
@@ -90,10 +97,65 @@ def verify_path(room_map: RoomMap, points_m: FloatArray, profile: SafetyProfile 
             obstacle = arrays.take(near).sdf(block).min(axis=-1)
         else:
             obstacle = np.full(len(block), np.inf)
+        for zone in zones:
+            obstacle = np.minimum(obstacle, zone.sdf(block))
         obstacle = np.minimum(obstacle, NEAR_M)  # the exact value wherever it matters (below NEAR_M)
         margins[i:i + chunk] = np.minimum(walls, obstacle - c)
         clear[i:i + chunk] = np.minimum(sides, obstacle)
     worst = int(np.argmin(margins))
     ok = bool(margins[worst] >= 0.0 and max_spacing <= DENSE_SPACING_M + 1e-9 and np.all(np.isfinite(pts)))
     return VerifyResult(ok, float(spacing.sum()), float(margins[worst]), float(clear.min()),
-                        tuple(float(c) for c in pts[worst]), max_spacing, len(pts))  # type: ignore[arg-type]
+                        tuple(float(c) for c in pts[worst]), max_spacing, len(pts),  # type: ignore[arg-type]
+                        "" if ok else nearest_thing(room_map, pts[worst], profile))
+
+
+def nearest_thing(room_map: RoomMap, point_m: FloatArray, profile: SafetyProfile = NORMAL) -> str:
+    """What breaks the clearance rules most at ``point_m``: an obstacle's (or zone's) name, "a wall",
+    "the ceiling" or "the floor"."""
+    p = np.asarray(point_m, dtype=float)
+    faces = room_interior_distance(p, np.asarray(room_map.size_m, dtype=float))
+    c = profile.clearance_m
+    candidates = [(float(faces[[0, 1, 2, 3]].min()) - c, "a wall of the room"), (float(faces[5]) - c, "the ceiling"),
+                  (float(faces[4]) - profile.floor_m, "the floor")]
+    if len(room_map.planning_arrays):
+        d = room_map.planning_arrays.sdf(p)
+        i = int(np.argmin(d))
+        candidates.append((float(d[i]) - c, room_map.planning_name(i)))
+    for zone in room_map.keep_out_zones:
+        candidates.append((float(zone.sdf(p)) - c, f"keep-out zone {zone.label}"))
+    return min(candidates)[1]
+
+
+@dataclass(frozen=True)
+class SpeedCheck:
+    ok: bool
+    worst_excess_m_s: float  # largest speed above what is allowed (<= 0 when ok)
+    worst_point_m: tuple[float, float, float]
+    allowed_m_s: float  # what was allowed there
+
+    def describe(self) -> str:
+        x, y, z = self.worst_point_m
+        return (f"{self.worst_excess_m_s:.3f} m/s too fast at ({x:.2f}, {y:.2f}, {z:.2f}), where "
+                f"{self.allowed_m_s:.2f} m/s is allowed")
+
+
+def allowed_speed_m_s(room_map: RoomMap, points_m: FloatArray, profile: SafetyProfile,
+                      trade: SafetyProfile | None = None) -> FloatArray:
+    """The speed allowed at points (N, 3): the profile's limit, the slow zones' caps and, when ``trade``
+    (a profile that trades margin for speed) is given, what the clearance there allows
+    (``SafetyProfile.speed_for_clearance``)."""
+    pts = np.asarray(points_m, dtype=float)
+    allowed = np.minimum(profile.v_max_m_s, room_map.speed_limit_m_s(pts))
+    if trade is not None and trade.trades_margin:
+        allowed = np.minimum(allowed, trade.speed_for_clearance(room_map.surface_distance(pts)))
+    return allowed
+
+
+def verify_speed(room_map: RoomMap, trajectory: Trajectory, profile: SafetyProfile,
+                 trade: SafetyProfile | None = None, tolerance_m_s: float = 1e-6) -> SpeedCheck:
+    """Check every table point of ``trajectory`` (about 1 cm apart) against :func:`allowed_speed_m_s`."""
+    allowed = allowed_speed_m_s(room_map, trajectory.position_m, profile, trade)
+    excess = trajectory.speed_m_s - allowed
+    i = int(np.argmax(excess))
+    return SpeedCheck(bool(excess[i] <= tolerance_m_s), float(excess[i]),
+                      tuple(float(c) for c in trajectory.position_m[i]), float(allowed[i]))  # type: ignore[arg-type]

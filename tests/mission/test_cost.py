@@ -3,6 +3,7 @@ infeasible one; the broad phase equals the exact clearance where it matters."""
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -64,10 +65,26 @@ def test_any_feasible_path_costs_less_than_any_infeasible_one(seed, spread):
 
 def test_cost_of_a_clear_path_is_close_to_its_length():
     m = MAPS["apartment"]
-    start, goal = np.array([1.0, 7.2, 1.2]), np.array([3.5, 5.8, 1.2])
+    start, goal = np.array([1.0, 5.5, 1.2]), np.array([3.5, 5.3, 1.2])  # between the sofa and the dining table
     wp = np.linspace(start, goal, 7)[1:-1]
     cost = PathCost(m, start, goal, 5)
     assert cost(wp.reshape(1, -1))[0] == pytest.approx(np.linalg.norm(goal - start), rel=1e-6)
+
+
+def test_flying_over_a_no_overfly_sofa_is_a_cost_term():
+    """0.4 m above the sofa (top 0.8 m) keeps the clearance from the sofa itself, but not from its
+    no-overfly column: the same path costs its length on a copy of the map where the sofa may be flown over."""
+    m = MAPS["apartment"]
+    start, goal = np.array([1.0, 7.0, 1.2]), np.array([3.9, 7.0, 1.2])
+    wp = np.linspace(start, goal, 7)[1:-1].reshape(1, -1)
+    sofa = m.obstacle_names.index("sofa")
+    assert sofa in m.no_overfly
+    overflyable = dataclasses.replace(m, no_overfly=tuple(i for i in m.no_overfly if i != sofa))
+    free = PathCost(overflyable, start, goal, 5)
+    assert free(wp)[0] == pytest.approx(np.linalg.norm(goal - start), rel=1e-6)
+    over = PathCost(m, start, goal, 5)
+    assert not over.is_feasible_cost(float(over(wp)[0]))
+    assert over.terms(wp)["violation"][0] > 0.0
 
 
 def test_bounds_keep_waypoints_inside_the_inflated_room():

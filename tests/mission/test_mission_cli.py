@@ -60,7 +60,7 @@ def test_infeasible_plan_exits_1_and_still_writes_json(tmp_path):
     (["plan", "MAP", "--seed", "-3"], "must be >= 0"),
     (["plan", "MAP", "--population", "zero"], "not an integer"),
     (["plan", "MAP", "--goal", "sofa"], "no place named 'sofa'"),
-    (["plan", "MAP", "--goal", "5.9,4.6,1.0"], "inside obstacles"),
+    (["plan", "MAP", "--goal", "5.9,4.6,1.0"], "goal: lies inside living-room wall inflated by 0.35 m"),
     (["plan", "MAP", "--start", "20,1,1"], "lies outside the room"),
     (["bench", "MAP", "--algorithms", "wca,pso"], "unknown pso"),
     (["plot", "/nonexistent/plan.json"], "no such file"),
