@@ -1,0 +1,120 @@
+"""`mission map check|draw|reach` (docs/maps.md): every problem one line, exit 2; the route search names what
+blocks a place; the drawing is written; the reach table."""
+
+from __future__ import annotations
+
+import copy
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import yaml
+
+from mission.reach import unreachable_places
+from mission.roommap import parse_map
+
+REPO = Path(__file__).resolve().parents[2]
+APARTMENT = REPO / "config" / "rooms" / "apartment.yaml"
+
+
+def run(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "mission", *args], capture_output=True, text=True, timeout=600,
+                          cwd=REPO)
+
+
+def _apartment() -> dict:  # type: ignore[type-arg]
+    return copy.deepcopy(yaml.safe_load(APARTMENT.read_text()))
+
+
+def test_check_prints_five_lines_for_five_problems(tmp_path):
+    data = _apartment()
+    data["obstacles"][0]["height"] = -0.8  # sofa
+    data["obstacles"][5]["center"] = [11.5, 2.0]  # bed: partly outside
+    data["obstacles"][6]["height"] = 2.9  # wardrobe: through the ceiling
+    data["walls"][0]["doors"][0]["at"] = 0.3  # the bedroom door does not fit
+    data["places"]["armchair"] = [4.0, 6.0, 2.5]  # too near the ceiling
+    path = tmp_path / "flat.yaml"
+    path.write_text(yaml.safe_dump(data))
+    proc = run("map", "check", str(path))
+    assert proc.returncode == 2 and proc.stdout == "" and "Traceback" not in proc.stderr
+    p = str(path)
+    assert proc.stderr.splitlines() == [
+        f"{p}: obstacles[sofa].height: must be > 0 (got -0.8)",
+        f"{p}: walls[living-room wall].doors[0]: does not fit its wall segment: a 0.9 m door centred at 0.3 m "
+        "needs -0.15 to 0.75 m, segment 0 spans 0 to 8 m (got {'at': 0.3, 'width': 0.9})",
+        f"{p}: obstacles[bed]: lies partly outside the room: its footprint spans x 10.5 to 12.5 m, y 1.2 to 2.8 m; "
+        "the room is 12 x 8 m (got [11.5, 2.0])",
+        f"{p}: obstacles[wardrobe]: goes through the ceiling: its top is at 2.9 m, the ceiling at 2.6 m "
+        "(base + height) (got 2.9)",
+        f"{p}: places.armchair: is closer than 0.35 m to a wall or the ceiling, or lower than 0.20 m "
+        "(got [4.0, 6.0, 2.5])",
+    ]
+
+
+def test_check_names_the_door_too_narrow_for_the_drone(tmp_path):
+    data = _apartment()
+    data["walls"][0]["doors"][0]["width"] = 0.6
+    path = tmp_path / "narrow.yaml"
+    path.write_text(yaml.safe_dump(data))
+    proc = run("map", "check", str(path))
+    assert proc.returncode == 2
+    need = ("cannot be reached from the dock: the door in living-room wall at 2 m is 0.6 m wide; the drone needs "
+            "0.78 m (0.35 m clearance each side and 0.04 m to spare)")
+    assert proc.stderr.splitlines() == [
+        f"{path}: places.bedside: {need} (got [8.3, 2.0, 1.0])",
+        f"{path}: places.fridge: {need} (got [7.0, 6.6, 1.2])",
+        f"{path}: places.kitchen: {need} (got [11.0, 6.5, 1.2])",
+    ]
+
+
+def test_the_route_search_names_the_obstacle_in_the_way():
+    """A chest leaves 0.30 m between itself and the south wall: the widest way passes about half of that
+    from each, and the drone needs 0.35 m."""
+    m = parse_map({"room": {"size": [6.0, 2.0, 2.5]}, "places": {"dock": [0.8, 1.0, 1.0], "far": [5.2, 1.0, 1.0]},
+                   "obstacles": [{"name": "chest", "shape": "box", "center": [3.0, 1.15], "size": [0.4, 1.7],
+                                  "height": 2.5}]}, "b.yaml")
+    [problem] = unreachable_places(m)
+    assert problem.key == "places.far"
+    assert re.fullmatch(r"cannot be reached from the dock: the widest way there passes 0\.1[3-5] m from chest and "
+                        r"the south wall at \(2\.[6-9]\d, 0\.1\d, \d\.\d\d\); the drone needs 0\.35 m clearance",
+                        problem.message), problem.message
+
+
+def test_check_of_the_shipped_apartment_is_clean():
+    proc = run("map", "check", str(APARTMENT))
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == (f"{APARTMENT}: ok: 14 obstacle boxes and cylinders (2 walls with 2 doors), "
+                                   "3 no-overfly, 1 zones, 5 places, every place reachable from the dock")
+
+
+def test_draw_writes_a_png(tmp_path):
+    out = tmp_path / "views" / "apartment.png"
+    proc = run("map", "draw", str(APARTMENT), "--out", str(out))
+    assert proc.returncode == 0, proc.stderr
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 20_000
+
+
+def test_reach_table_and_json(tmp_path):
+    out = tmp_path / "reach.json"
+    proc = run("map", "reach", str(APARTMENT), "--iterations", "100", "--json", str(out))
+    assert proc.returncode == 0, proc.stderr
+    legs = json.loads(out.read_text())["legs"]
+    assert [leg["place"] for leg in legs] == ["armchair", "bedside", "fridge", "kitchen"]
+    assert all(leg["feasible"] for leg in legs)
+    m = parse_map(yaml.safe_load(APARTMENT.read_text()))
+    for leg in legs:
+        straight = sum((a - b) ** 2 for a, b in zip(m.dock, m.places[leg["place"]], strict=True)) ** 0.5
+        assert leg["length_m"] >= straight and leg["duration_s"] > leg["length_m"]  # under 1 m/s
+    lines = proc.stdout.splitlines()
+    assert lines[0].split() == ["place", "length", "m", "time", "s", "feasible"]
+    for leg, line in zip(legs, lines[1:], strict=True):
+        assert line.split() == [leg["place"], f"{leg['length_m']:.2f}", f"{leg['duration_s']:.1f}", "yes"]
+
+
+def test_map_subcommand_bad_input_is_one_line(tmp_path):
+    proc = run("map", "check", str(tmp_path / "missing.yaml"))
+    assert proc.returncode == 2 and proc.stderr.strip() == f"{tmp_path / 'missing.yaml'}: no such file"
+    proc = run("map", "frobnicate")
+    assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1
