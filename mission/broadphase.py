@@ -22,7 +22,7 @@ from .safety import NORMAL, SafetyProfile
 class ClearanceField:
     """Fast clearance margin queries for one map and safety profile.
 
-    ``margin(points)`` equals ``room_map.clearance_margin(points, profile)`` wherever that is below
+    ``margin(points)`` equals ``room_map.planning_margin(points, profile)`` wherever that is below
     ``influence_m - clearance``, and is at least that value elsewhere, except deep inside a keep-out zone:
     the field sees a keep-out zone as its edges (a path from outside has to cross one to get in).
     """

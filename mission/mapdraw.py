@@ -45,7 +45,7 @@ def no_go_grid(room_map: RoomMap, height_m: float, profile: SafetyProfile = NORM
     ys = np.arange(grid_m / 2, room_map.size_m[1], grid_m)
     gx, gy = np.meshgrid(xs, ys)
     pts = np.stack([gx, gy, np.full_like(gx, height_m)], axis=-1)
-    blocked = np.concatenate([room_map.clearance_margin(row, profile) < 0.0 for row in pts])
+    blocked = np.concatenate([room_map.planning_margin(row, profile) < 0.0 for row in pts])
     return xs, ys, blocked.reshape(gx.shape)
 
 

@@ -135,28 +135,39 @@ class RoomMap:
             return np.full(points.shape[:-1], np.inf)
         return self._arrays.sdf(points).min(axis=-1)
 
-    def keep_distance(self, points: FloatArray) -> FloatArray:
-        """Signed distance from points (..., 3) to what planning keeps clear of: obstacles, no-overfly
-        columns and keep-out zones (exact prisms), in metres (inf when there is nothing)."""
+    def keep_distance(self, points: FloatArray, *, no_overfly: bool = True) -> FloatArray:
+        """Signed distance from points (..., 3) to what the clearance is kept from: obstacles, keep-out zones
+        (exact prisms) and, with ``no_overfly``, the no-overfly columns; metres (inf when there is nothing)."""
         points = np.asarray(points, dtype=float)
+        arrays = self._planning if no_overfly else self._arrays
         d = np.full(points.shape[:-1], np.inf)
-        if len(self._planning):
-            d = self._planning.sdf(points).min(axis=-1)
+        if len(arrays):
+            d = arrays.sdf(points).min(axis=-1)
         for z in self.keep_out_zones:
             d = np.minimum(d, z.sdf(points))
         return d
 
-    def clearance_margin(self, points: FloatArray, profile: SafetyProfile = NORMAL) -> FloatArray:
-        """How far each point is inside the allowed space, in metres (negative: a rule is broken).
+    def planning_margin(self, points: FloatArray, profile: SafetyProfile = NORMAL) -> FloatArray:
+        """How far each point is inside the space a plan may use, in metres (negative: a rule is broken).
 
-        The allowed space keeps ``profile.clearance_m`` from every obstacle surface, no-overfly column,
-        keep-out zone, the walls and the ceiling, and stays at least ``profile.floor_m`` above the floor.
+        That space keeps ``profile.clearance_m`` from every obstacle surface, no-overfly column, keep-out
+        zone, the walls and the ceiling, and stays at least ``profile.floor_m`` above the floor. Planning
+        and the dense verification keep to it.
         """
+        return self._margin(points, profile, no_overfly=True)
+
+    def clearance_margin(self, points: FloatArray, profile: SafetyProfile = NORMAL) -> FloatArray:
+        """Like :meth:`planning_margin` without the no-overfly columns: the clearance from what the vehicle
+        can touch (and keep-out zones), in metres. What the companion watches in flight: drifting over a
+        sofa is not a near-contact, drifting into it is. A plan never goes over a no-overfly piece."""
+        return self._margin(points, profile, no_overfly=False)
+
+    def _margin(self, points: FloatArray, profile: SafetyProfile, *, no_overfly: bool) -> FloatArray:
         points = np.asarray(points, dtype=float)
         faces = room_interior_distance(points, np.asarray(self.size_m))
         c = profile.clearance_m
         walls = np.minimum(faces[..., [0, 1, 2, 3, 5]].min(axis=-1) - c, faces[..., 4] - profile.floor_m)
-        return np.minimum(walls, self.keep_distance(points) - c)
+        return np.minimum(walls, self.keep_distance(points, no_overfly=no_overfly) - c)
 
     def surface_distance(self, points: FloatArray) -> FloatArray:
         """Distance from points (..., 3) to the nearest surface the clearance is kept from (obstacles,
@@ -175,7 +186,8 @@ class RoomMap:
         return cap
 
     def is_free(self, points: FloatArray, profile: SafetyProfile = NORMAL) -> np.ndarray:
-        return self.clearance_margin(points, profile) >= 0.0
+        """Whether points may be on a plan (:meth:`planning_margin` >= 0)."""
+        return self.planning_margin(points, profile) >= 0.0
 
     def resolve(self, spec: str) -> Point:
         """A point given as ``X,Y,Z`` or as the name of a place (``start``/``goal`` count too)."""

@@ -105,3 +105,29 @@ def test_streamer_keeps_a_steady_period_on_an_injected_clock(rate_hz):  # type: 
     assert intervals == pytest.approx(np.full(len(intervals), 1.0 / rate_hz))
     assert streamer.stats().sent == 200
     assert streamer.last_setpoint is not None and streamer.last_setpoint.position_m == (1.0, 1.0, 0.0)
+
+
+def test_the_velocity_feed_forward_never_exceeds_the_trajectorys_speed_cap():
+    """A slow zone's cap travels with the mission trajectory; the stream clamps to it even where the
+    trajectory's own velocity is faster (here a 1 m/s line whose table says 0.3 m/s between x = 2 and 3 m)."""
+    import dataclasses
+
+    from mission.trajectory import time_path
+
+    pts = np.linspace([0.0, 0.0, 1.0], [6.0, 0.0, 1.0], 601)
+    traj = time_path(pts, 1.0, 1.0, 25.0)
+    cap = np.where((traj.position_m[:, 0] >= 2.0) & (traj.position_m[:, 0] <= 3.0), 0.3, np.inf)
+    capped = dataclasses.replace(traj, speed_cap_m_s=cap)
+    source = TrajectorySource(capped, t0_s=10.0, yaw_rad=0.0)
+    t_mid = 10.0 + float(np.interp(2.5, traj.position_m[:, 0], traj.time_s))  # at x = 2.5 m
+    assert np.linalg.norm(traj.sample(t_mid - 10.0).velocity_m_s) == pytest.approx(1.0)
+    assert np.linalg.norm(source.sample(t_mid).velocity_m_s) == pytest.approx(0.3)
+    assert np.linalg.norm(source.reference(t_mid)[1]) == pytest.approx(0.3)
+    times = 10.0 + np.linspace(0.0, traj.duration_s, 200)
+    pos, vel = source.reference_many(times)
+    speed = np.linalg.norm(vel, axis=1)
+    inside = (pos[:, 0] >= 2.0) & (pos[:, 0] <= 3.0)
+    assert inside.sum() > 10 and speed[inside].max() <= 0.3 + 1e-12
+    assert speed[~inside].max() == pytest.approx(1.0, abs=0.02)  # only the zone is slowed
+    plain = TrajectorySource(traj, t0_s=10.0, yaw_rad=0.0)
+    assert np.linalg.norm(plain.sample(t_mid).velocity_m_s) == pytest.approx(1.0)

@@ -37,7 +37,7 @@ def test_broad_phase_margin_equals_exact_margin_below_the_influence_radius(name)
     f = ClearanceField.build(m)
     rng = np.random.default_rng(1)
     pts = rng.random((20000, 3)) * np.asarray(m.size_m)
-    fast, exact = f.margin(pts), m.clearance_margin(pts)
+    fast, exact = f.margin(pts), m.planning_margin(pts)
     near = exact < f.influence_m - f.clearance_m
     np.testing.assert_allclose(fast[near], exact[near], atol=1e-12)
     assert np.all(fast[~near] >= f.influence_m - f.clearance_m - 1e-12)

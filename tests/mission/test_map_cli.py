@@ -86,7 +86,7 @@ def test_check_of_the_shipped_apartment_is_clean():
     proc = run("map", "check", str(APARTMENT))
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip() == (f"{APARTMENT}: ok: 14 obstacle boxes and cylinders (2 walls with 2 doors), "
-                                   "3 no-overfly, 1 zones, 5 places, every place reachable from the dock")
+                                   "3 no-overfly, 2 zones, 5 places, every place reachable from the dock")
 
 
 def test_draw_writes_a_png(tmp_path):

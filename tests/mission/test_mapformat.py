@@ -67,7 +67,7 @@ def test_the_shipped_apartment_keeps_its_old_geometry():
         assert isinstance(o, Box) and o.center_xy_m == pytest.approx(center) and o.size_xy_m == pytest.approx(size)
         assert (o.height_m, o.base_m, o.yaw_rad) == (2.6, 0.0, 0.0)
     assert [m.name_of(i) for i in m.no_overfly] == ["sofa", "dining table", "bed"]
-    assert [z.label for z in m.slow_zones] == ["by the bed"]
+    assert [(z.label, z.speed_m_s) for z in m.slow_zones] == [("by the sofa", 0.5), ("by the bed", 0.3)]
 
 
 def test_a_keep_out_zone_counts_with_its_exact_prism_and_a_slow_zone_caps_speed():

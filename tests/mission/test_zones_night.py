@@ -58,6 +58,9 @@ def test_the_straight_line_over_the_sofa_is_refused_but_allowed_when_it_may_be_f
     assert "sofa" in verify_path(m, line).describe()
     overflyable = dataclasses.replace(m, no_overfly=())
     assert verify_path(overflyable, line).ok
+    # what a plan may use excludes the column; what the companion watches in flight is contact only
+    over = np.array([[2.5, 6.8, 1.2]])
+    assert m.planning_margin(over)[0] < -0.35 and m.clearance_margin(over)[0] == pytest.approx(0.4 - 0.35)
 
 
 def test_slow_zone_caps_the_timed_speed_pure():
@@ -85,11 +88,11 @@ def test_the_bed_zone_slows_the_approach_to_the_bedside():
     r = plan_path(m, m.dock, m.places["bedside"], PlannerConfig(iterations=150, seed=3))
     assert r.feasible
     traj = r.trajectory
-    zone = m.slow_zones[0]
+    [zone] = [z for z in m.slow_zones if z.label == "by the bed"]
     inside = zone.contains(traj.position_m)
     assert inside.sum() > 20  # the last 0.3 m at least
     assert traj.speed_m_s[inside].max() <= zone.speed_m_s + 1e-9
-    assert traj.speed_m_s[~inside].max() > 0.9  # elsewhere it flies at the normal speed
+    assert traj.speed_m_s[~inside].max() > 0.9  # elsewhere (past the sofa's 0.5 m/s zone) at the normal speed
 
 
 def test_speed_for_clearance_falls_from_the_full_to_the_tight_clearance():

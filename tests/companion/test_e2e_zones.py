@@ -1,0 +1,57 @@
+"""End-to-end: a slow zone is honoured in the flown track (sitl_sim, PX4 dialect, `companion fly`).
+
+The apartment with a 1 m wide band across the living room, x = 2 to 3 m, where the drone may fly at most
+0.3 m/s; dock -> armchair -> dock crosses it twice at full height. The independent ground-station watcher's
+LOCAL_POSITION_NED track gives the flown speed (central differences over +-0.25 s); inside the band (less
+0.15 m at each side, so that each difference window lies in it) it must stay under 0.3 m/s plus
+``TOLERANCE_M_S``, while elsewhere the same flight goes faster than 0.6 m/s.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import yaml
+
+from tests.companion.e2e import wait_until
+from tests.helpers.sitl import REPO_ROOT
+
+pytestmark = [pytest.mark.sitl, pytest.mark.timeout(240)]
+
+LIMIT_M_S = 0.3
+TOLERANCE_M_S = 0.1  # tracking and estimate noise of the SITL's position controller
+BAND_X_M = (2.0, 3.0)
+
+
+def flown_speed(times_s: np.ndarray, points_m: np.ndarray, half_window_s: float = 0.25) -> np.ndarray:
+    """Horizontal speed at each sample from its neighbours +-half_window_s away (nan at the ends)."""
+    lo = np.searchsorted(times_s, times_s - half_window_s)
+    hi = np.clip(np.searchsorted(times_s, times_s + half_window_s) - 1, 0, len(times_s) - 1)
+    dt = times_s[hi] - times_s[lo]
+    step = np.linalg.norm(points_m[hi, :2] - points_m[lo, :2], axis=1)
+    return np.where(dt > half_window_s, step / np.maximum(dt, 1e-9), np.nan)
+
+
+def test_the_flown_speed_stays_under_the_slow_zone_limit(flight_factory, tmp_path):  # type: ignore[no-untyped-def]
+    data = yaml.safe_load((REPO_ROOT / "config" / "rooms" / "apartment.yaml").read_text())
+    x0, x1 = BAND_X_M
+    data["zones"].append({"name": "play corner", "kind": "slow", "speed_m_s": LIMIT_M_S,
+                          "polygon": [[x0, 0.2], [x1, 0.2], [x1, 7.8], [x0, 7.8]]})
+    map_path = tmp_path / "apartment-slow-band.yaml"
+    map_path.write_text(yaml.safe_dump(data))
+    f = flight_factory(map_path, config={"mission": {"hover_s": 1.0}}).start_sitl()
+    rc = f.fly("armchair")
+    assert rc == 0, f.output()
+    w = f.watcher
+    wait_until(lambda: not w.armed and w.ever_armed, 10, "the watcher to see the disarm")
+    samples = [s for s in w.samples if s.armed and s.position_m[2] > 0.5]
+    times = np.array([s.t_s for s in samples])
+    points = np.array([s.position_m for s in samples])
+    speed = flown_speed(times, points)
+    inside = (points[:, 0] > x0 + 0.15) & (points[:, 0] < x1 - 0.15) & np.isfinite(speed)
+    outside = ((points[:, 0] < x0 - 0.5) | (points[:, 0] > x1 + 0.5)) & np.isfinite(speed)
+    assert inside.sum() >= 40, f"only {inside.sum()} samples in the band"  # both crossings, 25 Hz
+    assert np.nanmax(speed[outside]) > 0.6
+    assert np.nanmax(speed[inside]) <= LIMIT_M_S + TOLERANCE_M_S, (
+        f"flew {np.nanmax(speed[inside]):.3f} m/s in the {LIMIT_M_S} m/s zone")
+    assert f.summary()["result"] == "completed"
