@@ -50,6 +50,8 @@ def test_the_flown_speed_stays_under_the_slow_zone_limit(flight_factory, tmp_pat
     speed = flown_speed(times, points)
     inside = (points[:, 0] > x0 + 0.15) & (points[:, 0] < x1 - 0.15) & np.isfinite(speed)
     outside = ((points[:, 0] < x0 - 0.5) | (points[:, 0] > x1 + 0.5)) & np.isfinite(speed)
+    print(f"flown speed: at most {np.nanmax(speed[inside]):.3f} m/s in the band ({inside.sum()} samples), "
+          f"{np.nanmax(speed[outside]):.3f} m/s elsewhere")
     assert inside.sum() >= 40, f"only {inside.sum()} samples in the band"  # both crossings, 25 Hz
     assert np.nanmax(speed[outside]) > 0.6
     assert np.nanmax(speed[inside]) <= LIMIT_M_S + TOLERANCE_M_S, (
