@@ -118,3 +118,19 @@ def test_map_subcommand_bad_input_is_one_line(tmp_path):
     assert proc.returncode == 2 and proc.stderr.strip() == f"{tmp_path / 'missing.yaml'}: no such file"
     proc = run("map", "frobnicate")
     assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_companion_and_sitl_print_one_line_per_map_problem(tmp_path):
+    bad = tmp_path / "room.yaml"
+    bad.write_text("room: {size: [5, 5, 2.5]}\nplaces: {dock: [1, 1, 1]}\nobstacles:\n"
+                   "  - {name: stool, shape: cylinder, center: [2, 2], radius: -0.3, height: 1}\n"
+                   "  - {name: shelf, shape: box, center: [4, 4], size: [0.5, 0.5], height: 3}\n")
+    expected = [f"{bad}: obstacles[stool].radius: must be > 0 (got -0.3)",
+                f"{bad}: obstacles[shelf]: goes through the ceiling: its top is at 3 m, the ceiling at 2.5 m "
+                "(base + height) (got 3.0)"]
+    for cmd in (["-m", "companion", "fly", "--config", "config/companion.yaml", "--map", str(bad), "--to", "dock"],
+                ["-m", "sitl_sim", "--map", str(bad)]):
+        proc = subprocess.run([sys.executable, *cmd], capture_output=True, text=True, timeout=120, cwd=REPO)
+        lines = proc.stderr.splitlines()
+        assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
+        assert len(lines) == 2 and lines[0].endswith(expected[0]) and lines[1] == expected[1], proc.stderr
