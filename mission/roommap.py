@@ -152,7 +152,9 @@ class RoomMap:
 
         That space keeps ``profile.clearance_m`` from every obstacle surface, no-overfly column, keep-out
         zone, the walls and the ceiling, and stays at least ``profile.floor_m`` above the floor. Planning
-        and the dense verification keep to it.
+        and the dense verification keep to it. For a profile that trades margin for speed (low-light) the
+        clearance here is the least it ever accepts, ``profile.tight_clearance_m`` (where it is that close
+        the plan is slow; :func:`mission.verify.verify_speed` checks the speed).
         """
         return self._margin(points, profile, no_overfly=True)
 
@@ -165,7 +167,7 @@ class RoomMap:
     def _margin(self, points: FloatArray, profile: SafetyProfile, *, no_overfly: bool) -> FloatArray:
         points = np.asarray(points, dtype=float)
         faces = room_interior_distance(points, np.asarray(self.size_m))
-        c = profile.clearance_m
+        c = profile.tight_clearance_m  # a profile that trades margin for speed may come this close, slowly
         walls = np.minimum(faces[..., [0, 1, 2, 3, 5]].min(axis=-1) - c, faces[..., 4] - profile.floor_m)
         return np.minimum(walls, self.keep_distance(points, no_overfly=no_overfly) - c)
 

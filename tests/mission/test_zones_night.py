@@ -127,6 +127,8 @@ def test_night_reaches_the_bedside_behind_a_0_8_m_door_by_slowing_down_there():
     assert np.all(traj.speed_m_s <= allowed + 1e-9)
     in_door = np.abs(traj.position_m[:, 0] - 6.0) < 0.06
     assert in_door.any() and traj.speed_m_s[in_door].max() <= 0.3 + 1e-9
+    # the margins the companion watches in flight count from the 0.35 m it may come close to, slowly
+    assert m.clearance_margin(traj.position_m, LOW_LIGHT).min() >= -1e-9
     # without the trade there is no way through: the full 0.5 m clearance needs a 1.0 m door
     strict = dataclasses.replace(LOW_LIGHT, tight_buffer_m=None)
     blocked = plan_path(m, m.dock, m.places["bedside"], PlannerConfig(profile=strict, iterations=30, seed=3))
