@@ -57,3 +57,31 @@ def test_the_flown_speed_stays_under_the_slow_zone_limit(flight_factory, tmp_pat
     assert np.nanmax(speed[inside]) <= LIMIT_M_S + TOLERANCE_M_S, (
         f"flew {np.nanmax(speed[inside]):.3f} m/s in the {LIMIT_M_S} m/s zone")
     assert f.summary()["result"] == "completed"
+
+
+@pytest.mark.timeout(300)
+def test_at_night_the_drone_goes_through_a_0_8_m_door_slowly(flight_factory, tmp_path):  # type: ignore[no-untyped-def]
+    """Low-light profile, both doors 0.8 m: the full 0.50 m clearance does not fit, so the plan keeps 0.35 m
+    in the door and passes it at no more than 0.3 m/s (the night rule of docs/maps.md)."""
+    data = yaml.safe_load((REPO_ROOT / "config" / "rooms" / "apartment.yaml").read_text())
+    for wall in data["walls"]:
+        for door in wall["doors"]:
+            door["width"] = 0.8
+    map_path = tmp_path / "apartment-0.8.yaml"
+    map_path.write_text(yaml.safe_dump(data))
+    f = flight_factory(map_path, config={"mission": {"hover_s": 1.0}, "safety": {"profile": "low-light"}})
+    f.start_sitl()
+    rc = f.fly("bedside", timeout_s=220)
+    assert rc == 0, f.output()
+    w = f.watcher
+    wait_until(lambda: not w.armed and w.ever_armed, 10, "the watcher to see the disarm")
+    samples = [s for s in w.samples if s.armed and s.position_m[2] > 0.5]
+    times = np.array([s.t_s for s in samples])
+    points = np.array([s.position_m for s in samples])
+    speed = flown_speed(times, points, half_window_s=0.2)
+    in_door = (np.abs(points[:, 0] - 6.0) < 0.06) & (np.abs(points[:, 1] - 2.0) < 0.4) & np.isfinite(speed)
+    print(f"night: at most {np.nanmax(speed[in_door]):.3f} m/s in the bedroom door ({in_door.sum()} samples)")
+    assert in_door.sum() >= 4, "never went through the bedroom door"
+    assert np.nanmax(speed[in_door]) <= 0.3 + TOLERANCE_M_S
+    assert w.min_margin_m(f.room_map) >= -0.05  # the normal 0.35 m clearance, flown
+    assert f.summary()["result"] == "completed"
