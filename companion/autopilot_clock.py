@@ -42,6 +42,9 @@ import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
+
+AUTOPILOT_COMPONENT = 1  # MAV_COMP_ID_AUTOPILOT1
 
 
 @dataclass(frozen=True)
@@ -154,6 +157,12 @@ class AutopilotClock:
             tc1 = getattr(msg, "tc1", 0)
             if isinstance(tc1, int) and tc1 > 0:
                 self.observe(tc1 / 1e9, wall_s)
+
+    def on_link_message(self, msg: Any, _now_s: float) -> None:
+        """A link listener: observe the flight controller's own messages (component 1, MAV_COMP_ID_AUTOPILOT1),
+        never a sensor's or a ground station's."""
+        if msg.get_srcComponent() == AUTOPILOT_COMPONENT:
+            self.observe_message(msg)
 
     # -- waiting ---------------------------------------------------------------------------------------
 

@@ -23,7 +23,6 @@ import logging
 import signal
 import sys
 import threading
-from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 from types import ModuleType
@@ -51,7 +50,6 @@ from mission.roommap import load_map
 
 log = logging.getLogger("companion")
 DEFAULT_CONFIG = "config/companion.yaml"
-AUTOPILOT_COMPONENT = 1  # MAV_COMP_ID_AUTOPILOT1: the clock follows only the flight controller's own time
 
 
 class UsageError(Exception):
@@ -135,16 +133,6 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_BAD_INPUT
 
 
-def _autopilot_time(clock: AutopilotClock) -> Callable[[Any, float], None]:
-    """A link listener feeding the autopilot's own messages (component 1) to the autopilot clock."""
-
-    def observe(msg: Any, _now: float) -> None:
-        if msg.get_srcComponent() == AUTOPILOT_COMPONENT:
-            clock.observe_message(msg)
-
-    return observe
-
-
 def _optional_module(name: str) -> ModuleType | None:
     try:
         return importlib.import_module(name)
@@ -179,7 +167,7 @@ class _Session:
         self.link: MavLink = connect(cfg.link.connect, clock=self.clock, signing_key=key,
                                      system_id=cfg.link.system_id, component_id=cfg.link.component_id)
         if autopilot_clock is not None:
-            self.link.add_listener(_autopilot_time(autopilot_clock))
+            self.link.add_listener(autopilot_clock.on_link_message)
         self.events = EventLog(self.clock)
         self.telemetry = Telemetry(self.link)
         self.origin = origin

@@ -268,10 +268,11 @@ def hover(f: Flight, place: str, goal: Vec3) -> None:
     f.recorder.arrived = True
     end_s = f.now() + f.parts.cfg.mission.hover_s
     spot = goal
+    place_yaw = f.parts.maps.room_map.place_yaw_rad(place)  # the map's heading for this place, if it has one
+    yaw = f.yaw_rad if place_yaw is None else place_yaw
     while f.now() < end_s:
         try:
-            follow(f, HoldSource(spot, f.yaw_rad), spot, phase=Phase.HOVER, radius_m=None,
-                   duration_s=end_s - f.now())
+            follow(f, HoldSource(spot, yaw), spot, phase=Phase.HOVER, radius_m=None, duration_s=end_s - f.now())
         except Retreat as rt:
             spot = back_away(f, rt)
         except Blocked as bl:

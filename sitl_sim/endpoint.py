@@ -288,14 +288,11 @@ class Endpoint:
         c = self.commander.counters
         per_link = {link.name: vars(link.stats).copy() for link in self.links}
         dropped = sum(s["malformed"] + s["truncated"] + s["signature_rejected"] for s in per_link.values())
+        counted = ("foreign_target", "bad_setpoints", "bad_commands", "unsupported_commands", "proximity_received")
         return {
             "time_s": self.now_s,
             "links": per_link,
-            "foreign_target": c.foreign_target,
-            "bad_setpoints": c.bad_setpoints,
-            "bad_commands": c.bad_commands,
-            "unsupported_commands": c.unsupported_commands,
-            "proximity_received": c.proximity_received,
+            **{name: getattr(c, name) for name in counted},
             "params_rejected": self.commander.params.rejected,
             "setup_signing_refused": self._setup_signing_refused,
             "fault_texts_rejected": self.fault_texts_rejected,

@@ -64,7 +64,7 @@ def add_import_parser(map_subparsers: Any) -> None:
     nav2.add_argument("--ceiling-m", type=_number(0.0, True), default=None,
                       help=f"room height (default: the heights file's, else {DEFAULT_CEILING_M:g})")
     nav2.add_argument("--dock", type=_xyz, metavar="X,Y,Z", help="the dock place, room frame (default: none)")
-    nav2.set_defaults(map_handler=_cmd_nav2)
+    nav2.set_defaults(handler=_cmd_nav2)
     ply = kinds.add_parser("ply", help="from a point cloud of a phone or lidar scan (PLY)")
     ply.add_argument("scan", metavar="SCAN.ply")
     ply.add_argument("--out", required=True, metavar="ROOM.yaml")
@@ -82,7 +82,7 @@ def add_import_parser(map_subparsers: Any) -> None:
                      help="room height above the floor (default: found in the scan)")
     ply.add_argument("--dock", type=_xyz, metavar="X,Y,Z", help="the dock place, room frame (default: none)")
     ply.add_argument("--seed", type=_number(0, False, int), default=0, help="RANSAC seed")
-    ply.set_defaults(map_handler=_cmd_ply)
+    ply.set_defaults(handler=_cmd_ply)
 
 
 def _finish(out: str, header: list[str], size_m: tuple[float, float, float], prisms: tuple[Prism, ...],
