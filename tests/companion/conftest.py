@@ -2,17 +2,14 @@
 
 from __future__ import annotations
 
-import fcntl
 import textwrap
-import time
 from dataclasses import replace
 from pathlib import Path
 
 import pytest
 
 from companion.config import Config, parse_config
-from companion.demo import port_free
-from tests.helpers.sitl import private_gcs_port
+from tests.helpers.sitl import held_instance
 
 SMALL_ROOM = textwrap.dedent("""
     name: small
@@ -57,36 +54,11 @@ def with_(cfg: Config, section: str, **values: object) -> Config:
 _INSTANCES = (25, 26, 27, 28, 29)
 
 
-def _ports_free(n: int) -> bool:
-    return all(port_free(port) for port in (14540 + n, 14580 + n, 18570 + n, private_gcs_port(n)))
-
-
 @pytest.fixture
 def sitl_instance(worker_id: str):  # type: ignore[no-untyped-def]
-    """A SITL instance of ``_INSTANCES`` held for the test: a lock file per instance (several runs of this suite
-    may share the machine) and its UDP ports checked free."""
-    index = 0 if worker_id == "master" else int(worker_id.lstrip("gw") or 0)
-    order = _INSTANCES[index % len(_INSTANCES):] + _INSTANCES[:index % len(_INSTANCES)]
-    deadline = time.monotonic() + 180.0
-    while True:
-        for n in order:
-            fh = open(f"/tmp/companion-tests-sitl-{n}.lock", "w")  # noqa: SIM115 - held for the test
-            try:
-                fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except OSError:
-                fh.close()
-                continue
-            if not _ports_free(n):
-                fh.close()
-                continue
-            try:
-                yield n
-            finally:
-                fh.close()
-            return
-        if time.monotonic() > deadline:
-            raise RuntimeError(f"no free SITL instance among {_INSTANCES} for 180 s")
-        time.sleep(0.5)
+    """A SITL instance of ``_INSTANCES`` held for the test (tests.helpers.sitl.held_instance)."""
+    with held_instance(_INSTANCES, worker_id) as n:
+        yield n
 
 
 @pytest.fixture

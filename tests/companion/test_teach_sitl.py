@@ -8,13 +8,11 @@ companion map whose dock lies elsewhere is how a deliberate frame offset is made
 from __future__ import annotations
 
 import contextlib
-import fcntl
 import os
 import signal
 import subprocess
 import sys
 import textwrap
-import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -24,11 +22,10 @@ import pytest
 import yaml
 
 from companion.control import request
-from companion.demo import port_free
 from mission.roommap import load_map
 from tests.companion.conftest import SMALL_ROOM
 from tests.companion.e2e import Watcher, wait_until
-from tests.helpers.sitl import REPO_ROOT, private_gcs_port, start_sitl
+from tests.helpers.sitl import REPO_ROOT, held_instance, private_gcs_port, start_sitl
 
 pytestmark = [pytest.mark.sitl, pytest.mark.timeout(300)]
 
@@ -48,25 +45,8 @@ OFFSET_ROOM = textwrap.dedent("""\
 
 @pytest.fixture
 def instance() -> Iterator[int]:
-    deadline = time.monotonic() + 180.0
-    while True:
-        for n in INSTANCES:
-            fh = open(f"/tmp/companion-tests-sitl-{n}.lock", "w")  # noqa: SIM115 - held for the test
-            try:
-                fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except OSError:
-                fh.close()
-                continue
-            if not all(port_free(p) for p in (14540 + n, 14580 + n, 18570 + n, private_gcs_port(n))):
-                fh.close()
-                continue
-            try:
-                yield n
-            finally:
-                fh.close()
-            return
-        assert time.monotonic() < deadline, f"no free SITL instance among {INSTANCES}"
-        time.sleep(0.5)
+    with held_instance(INSTANCES) as n:
+        yield n
 
 
 @contextlib.contextmanager

@@ -34,11 +34,14 @@ so that it is stopped even when a test fails. Its stderr goes to ``tmp_path / f"
 
 from __future__ import annotations
 
+import fcntl
 import os
 import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -156,3 +159,41 @@ def start_sitl(tmp_path: Path, instance: int, *args: str, map_path: Path | str |
         time.sleep(0.05)
     handle.stop()
     raise SitlStartError(f"sitl-sim not ready within {ready_timeout_s} s: {handle.log_text().strip()}")
+
+
+def instance_ports_free(n: int) -> bool:
+    """The UDP ports of instance ``n`` (API client and bind, GCS bind, private GCS) are all free."""
+    from companion.demo import port_free
+
+    return all(port_free(port) for port in (14540 + n, 14580 + n, 18570 + n, private_gcs_port(n)))
+
+
+@contextmanager
+def held_instance(candidates: Sequence[int], worker_id: str = "master", *,
+                  free: Callable[[int], bool] = instance_ports_free, wait_s: float = 180.0) -> Iterator[int]:
+    """One of ``candidates``, held for the ``with`` block: a lock file per instance (several runs of the suite
+    may share the machine) and its ports checked free with ``free``. Each xdist worker starts at its own
+    candidate, so workers rarely wait for each other; raises RuntimeError after ``wait_s`` without one."""
+    index = 0 if worker_id == "master" else int(worker_id.lstrip("gw") or 0)
+    start = index % len(candidates)
+    order = [*candidates[start:], *candidates[:start]]
+    deadline = time.monotonic() + wait_s
+    while True:
+        for n in order:
+            fh = open(f"/tmp/companion-tests-sitl-{n}.lock", "w")  # noqa: SIM115 - held for the block
+            try:
+                fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                fh.close()
+                continue
+            if not free(n):
+                fh.close()
+                continue
+            try:
+                yield n
+            finally:
+                fh.close()
+            return
+        if time.monotonic() > deadline:
+            raise RuntimeError(f"no free SITL instance among {tuple(candidates)} for {wait_s:g} s")
+        time.sleep(0.5)

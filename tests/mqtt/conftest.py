@@ -2,17 +2,14 @@
 
 from __future__ import annotations
 
-import fcntl
-import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
 import pytest
 
-from companion.demo import port_free
 from tests.companion.e2e import Flight
-from tests.helpers.sitl import private_gcs_port
+from tests.helpers.sitl import held_instance
 from tests.mqtt.broker import Broker, Listener, start_broker
 
 
@@ -36,35 +33,11 @@ def listener(broker: Broker) -> Iterator[Listener]:
 _INSTANCES = (85, 86, 87, 88, 89)
 
 
-def _ports_free(n: int) -> bool:
-    return all(port_free(port) for port in (14540 + n, 14580 + n, 18570 + n, private_gcs_port(n)))
-
-
 @pytest.fixture
 def sitl_instance(worker_id: str) -> Iterator[int]:
-    """One of ``_INSTANCES`` held for the test (a lock file each; its UDP ports checked free)."""
-    index = 0 if worker_id == "master" else int(worker_id.lstrip("gw") or 0)
-    order = _INSTANCES[index % len(_INSTANCES):] + _INSTANCES[:index % len(_INSTANCES)]
-    deadline = time.monotonic() + 180.0
-    while True:
-        for n in order:
-            fh = open(f"/tmp/companion-tests-sitl-{n}.lock", "w")  # noqa: SIM115 - held for the test
-            try:
-                fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except OSError:
-                fh.close()
-                continue
-            if not _ports_free(n):
-                fh.close()
-                continue
-            try:
-                yield n
-            finally:
-                fh.close()
-            return
-        if time.monotonic() > deadline:
-            raise RuntimeError(f"no free SITL instance among {_INSTANCES} for 180 s")
-        time.sleep(0.5)
+    """One of ``_INSTANCES`` held for the test (tests.helpers.sitl.held_instance)."""
+    with held_instance(_INSTANCES, worker_id) as n:
+        yield n
 
 
 @pytest.fixture

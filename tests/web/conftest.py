@@ -9,13 +9,11 @@ never a browser that Playwright downloads.
 from __future__ import annotations
 
 import contextlib
-import fcntl
 import os
 import signal
 import socket
 import subprocess
 import sys
-import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,7 +22,7 @@ from typing import Any
 import pytest
 
 from tests.companion.e2e import wait_until
-from tests.helpers.sitl import REPO_ROOT, private_gcs_port
+from tests.helpers.sitl import REPO_ROOT, held_instance, instance_ports_free
 
 CHROMIUM = "/usr/bin/chromium"
 CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
@@ -46,35 +44,14 @@ def _port_free(port: int, kind: int) -> bool:
 
 
 def _free(n: int) -> bool:
-    udp = all(_port_free(p, socket.SOCK_DGRAM) for p in (14540 + n, 14580 + n, 18570 + n, private_gcs_port(n)))
-    return udp and _port_free(WEB_PORT_BASE + n, socket.SOCK_STREAM)
+    return instance_ports_free(n) and _port_free(WEB_PORT_BASE + n, socket.SOCK_STREAM)
 
 
 @pytest.fixture
 def web_instance(worker_id: str) -> Iterator[int]:
-    """One of WEB_INSTANCES, held with a lock file for the test and its ports checked free."""
-    index = 0 if worker_id == "master" else int(worker_id.lstrip("gw") or 0)
-    order = WEB_INSTANCES[index % len(WEB_INSTANCES):] + WEB_INSTANCES[:index % len(WEB_INSTANCES)]
-    deadline = time.monotonic() + 180.0
-    while True:
-        for n in order:
-            fh = open(f"/tmp/companion-tests-sitl-{n}.lock", "w")  # noqa: SIM115 - held for the test
-            try:
-                fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except OSError:
-                fh.close()
-                continue
-            if not _free(n):
-                fh.close()
-                continue
-            try:
-                yield n
-            finally:
-                fh.close()
-            return
-        if time.monotonic() > deadline:
-            raise RuntimeError(f"no free SITL instance among {WEB_INSTANCES} for 180 s")
-        time.sleep(0.5)
+    """One of WEB_INSTANCES with its page's TCP port free too, held for the test."""
+    with held_instance(WEB_INSTANCES, worker_id, free=_free) as n:
+        yield n
 
 
 @dataclass
