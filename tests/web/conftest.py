@@ -111,9 +111,10 @@ def daemon(tmp_path: Path, web_instance: int, daemon_config: dict[str, Any]) -> 
     rc: int | None = None
     try:
         with open(out_path, "wb") as out:
+            # on the SITL's clock (--clock autopilot): a SITL slowed by a loaded machine flies the same mission
             proc = subprocess.Popen([sys.executable, "-m", "companion", "run", "--config", str(f.config_path),
-                                     "--map", f.map_path], cwd=REPO_ROOT, env=_env(), stdout=out,
-                                    stderr=subprocess.STDOUT, start_new_session=True)
+                                     "--map", f.map_path, "--clock", "autopilot"], cwd=REPO_ROOT, env=_env(),
+                                    stdout=out, stderr=subprocess.STDOUT, start_new_session=True)
         d = Daemon(f, proc, port, out_path)
         try:
             wait_until(lambda: proc.poll() is not None or _listening(port), 60, "the web page")

@@ -83,14 +83,12 @@ def test_page_refuses_without_token_and_flies_to_the_armchair_showing_each_state
     wait_until(lambda: (folder / "summary.json").exists(), 20, "summary.json")
     summary = json.loads((folder / "summary.json").read_text())
     records = [json.loads(line) for line in (folder / "events.jsonl").open()]
-    # the page shows what the daemon did, in its order: on a loaded machine a flight may end in a failsafe
-    # (a predicted breach over the sofa), and then the page must say so instead of "Back on the dock"
+    assert summary["result"] == "completed", summary["exit_reason"]
+    # the page showed what the daemon did, in its order, ending on the dock
     logged = [STATE_WORDS[r["state"]] for r in records if r["kind"] == "state" and r.get("state") in STATE_WORDS]
-    expected = [w for i, w in enumerate(logged) if i == 0 or logged[i - 1] != w]
-    expected.append("Back on the dock" if summary["result"] == "completed" else f"Stopped: {summary['exit_reason']}")
-    assert expected[:1] == ["Flying to the armchair"] and in_order(steps(page), expected), (expected, steps(page))
-    if summary["result"] == "completed":
-        assert in_order(steps(page), FLIGHT_WORDS), steps(page)
+    expected = [w for i, w in enumerate(logged) if i == 0 or logged[i - 1] != w] + ["Back on the dock"]
+    assert in_order(steps(page), expected), (expected, steps(page))
+    assert in_order(steps(page), FLIGHT_WORDS), steps(page)
     assert page.locator("#battery").inner_text().startswith("Battery ")
     commands = [r for r in records if r["kind"] == "command" and r.get("source")]
     assert [(r["source"], r["message"]) for r in commands] == [
@@ -100,8 +98,7 @@ def test_page_refuses_without_token_and_flies_to_the_armchair_showing_each_state
     assert history is not None and history.status == 200
     card = page.locator("#flights > li").first
     card.wait_for(timeout=10_000)
-    result_words = "Delivered and back" if summary["result"] == "completed" else "Stopped: "
-    assert "To the armchair" in card.inner_text() and result_words in card.inner_text()
+    assert "To the armchair" in card.inner_text() and "Delivered and back" in card.inner_text()
     wait_until(lambda: request(daemon.socket_path, {"cmd": "status"})["status"]["state"] == "idle", 20, "idle")
     card.get_by_role("button", name="Draw the plots").click()
     until(page, "document.querySelectorAll('#flights > li:first-child .plots img').length === 6 && "
