@@ -109,7 +109,7 @@ def test_a_map_off_by_0_6_m_is_reported_and_teaching_is_checked(tmp_path: Path, 
         assert here.returncode == 0 and here.stdout.strip().endswith(": ok"), here.stdout + here.stderr
         # teaching: refusals first, then a place that is valid
         inside = cli(sock, "teach", "cushion", "--z-m", "0.6")
-        assert inside.returncode == 2 and "inside obstacles[0]" in inside.stderr, inside.stderr
+        assert inside.returncode == 2 and "inside sofa" in inside.stderr, inside.stderr
         floor = cli(sock, "teach", "floor")
         assert floor.returncode == 2 and "lower than 0.20 m" in floor.stderr, floor.stderr
         bad = cli(sock, "teach", "Bad Name")

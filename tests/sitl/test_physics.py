@@ -413,7 +413,7 @@ def test_quadrotor_vehicle_implements_the_vehicle_model_protocol():
 @given(heading=hst.floats(0.0, 2.0 * math.pi), speed=hst.floats(0.3, 3.0), climb=hst.floats(-0.5, 1.0))
 def test_the_collision_sphere_never_enters_obstacles_walls_or_ceiling(heading, speed, climb):
     m = room([{"shape": "box", "center": [1.5, 1.2], "size": [0.6, 0.9], "height": 1.4, "yaw_deg": 15},
-              {"shape": "cylinder", "center": [4.3, 3.5], "radius": 0.3, "height": 2.6},
+              {"shape": "cylinder", "center": [4.3, 3.5], "radius": 0.3, "height": 2.4},
               {"shape": "box", "center": [4.5, 1.0], "size": [1.0, 0.5], "height": 0.8}], size=(6.0, 5.0, 2.4))
     v = QuadrotorVehicle(room_map=m, start_position_m=(3.0, 2.5, 1.2))
     v.arm()

@@ -115,6 +115,12 @@ def test_land_now_asks_first_then_lands_where_it_is(daemon: Daemon, browser: Any
     assert land.is_disabled()  # nothing to land while on the dock
     page.get_by_role("button", name="Bring it to the bedside").click()
     words_are(page, "Flying to the bedside", 180)
+
+    def away_from_the_dock() -> bool:
+        pos = request(daemon.socket_path, {"cmd": "status"})["status"]["vehicle"]["position_m"]
+        return pos is not None and abs(pos[0] - 0.9) + abs(pos[1] - 7.5) > 1.0
+
+    wait_until(away_from_the_dock, 60, "the drone on its way, 1 m from the dock")
     land.click()
     confirm = page.locator("#confirm")
     assert confirm.is_visible() and "Land right where it is now?" in confirm.inner_text()
