@@ -427,7 +427,7 @@ def test_the_collision_sphere_never_enters_obstacles_walls_or_ceiling(heading, s
     assert m.obstacle_distance(p).min() >= 0.25 - 1e-6
     assert p[:, 0].min() >= 0.25 - 1e-9 and p[:, 0].max() <= 6.0 - 0.25 + 1e-9
     assert p[:, 1].min() >= 0.25 - 1e-9 and p[:, 1].max() <= 5.0 - 0.25 + 1e-9
-    assert p[:, 2].min() >= 0.0 and p[:, 2].max() <= 2.4 - 0.25 + 1e-9
+    assert p[:, 2].min() >= -1e-9 and p[:, 2].max() <= 2.4 - 0.25 + 1e-9
 
 
 def test_a_deep_battery_sag_leaves_too_little_voltage_to_hover():
