@@ -14,6 +14,7 @@ from typing import NoReturn
 
 import numpy as np
 
+from .argtypes import number_type
 from .errors import MapError, MissionError
 from .optim.registry import ALGORITHMS
 from .safety import PROFILES, SafetyProfile
@@ -26,25 +27,9 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
 
 
-def _number(kind: type, minimum: float, strict: bool):  # type: ignore[no-untyped-def]
-    """An argparse type: a finite ``kind`` number above ``minimum`` (strictly, or at least)."""
-    word = "an integer" if kind is int else "a number"
-
-    def parse(text: str):  # type: ignore[no-untyped-def]
-        try:
-            value = kind(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"not {word}: {text!r}") from None
-        if not np.isfinite(value) or value < minimum or (strict and value == minimum):
-            raise argparse.ArgumentTypeError(f"must be {'>' if strict else '>='} {minimum:g}: {text!r}")
-        return value
-
-    return parse
-
-
-_positive_int = _number(int, 1, strict=False)
-_non_negative_int = _number(int, 0, strict=False)
-_positive_float = _number(float, 0.0, strict=True)
+_positive_int = number_type(int, 1, strict=False)
+_non_negative_int = number_type(int, 0, strict=False)
+_positive_float = number_type(float, 0.0, strict=True)
 
 
 def build_parser() -> argparse.ArgumentParser:

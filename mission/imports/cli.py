@@ -15,21 +15,9 @@ import yaml
 
 from mission.roommap import parse_map
 
+from ..argtypes import number_type
 from .heights import DEFAULT_CEILING_M, default_heights, read_heights
 from .output import Prism, room_text, write_atomic
-
-
-def _number(minimum: float, strict: bool, kind: type = float):  # type: ignore[no-untyped-def]
-    def parse(text: str):  # type: ignore[no-untyped-def]
-        try:
-            value = kind(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-        if not math.isfinite(value) or value < minimum or (strict and value == minimum):
-            raise argparse.ArgumentTypeError(f"must be {'>' if strict else '>='} {minimum:g}: {text!r}")
-        return value
-
-    return parse
 
 
 def _angle(text: str) -> float:
@@ -61,27 +49,27 @@ def add_import_parser(map_subparsers: Any) -> None:
     nav2.add_argument("map_yaml", metavar="MAP.yaml")
     nav2.add_argument("--out", required=True, metavar="ROOM.yaml")
     nav2.add_argument("--heights", metavar="HEIGHTS.yaml", help="heights of furniture regions or components")
-    nav2.add_argument("--ceiling-m", type=_number(0.0, True), default=None,
+    nav2.add_argument("--ceiling-m", type=number_type(float, 0.0, True), default=None,
                       help=f"room height (default: the heights file's, else {DEFAULT_CEILING_M:g})")
     nav2.add_argument("--dock", type=_xyz, metavar="X,Y,Z", help="the dock place, room frame (default: none)")
     nav2.set_defaults(handler=_cmd_nav2)
     ply = kinds.add_parser("ply", help="from a point cloud of a phone or lidar scan (PLY)")
     ply.add_argument("scan", metavar="SCAN.ply")
     ply.add_argument("--out", required=True, metavar="ROOM.yaml")
-    ply.add_argument("--cell-m", type=_number(0.0, True), default=0.10, help="column size (default 0.10)")
+    ply.add_argument("--cell-m", type=number_type(float, 0.0, True), default=0.10, help="column size (default 0.10)")
     ply.add_argument("--up", choices=("z", "-z", "y", "-y", "x", "-x"), default="z",
                      help="the scan's up axis (default z; phone scans are often y)")
     ply.add_argument("--yaw-deg", type=_angle, default=0.0, help="turn the scan about the vertical first")
-    ply.add_argument("--min-points", type=_number(1, False, int), default=5,
+    ply.add_argument("--min-points", type=number_type(int, 1, False), default=5,
                      help="points a column segment needs (default 5)")
-    ply.add_argument("--gap-m", type=_number(0.0, True), default=0.30,
+    ply.add_argument("--gap-m", type=number_type(float, 0.0, True), default=0.30,
                      help="vertical gap that splits a column (default 0.30)")
-    ply.add_argument("--z-step-m", type=_number(0.0, True), default=0.10,
+    ply.add_argument("--z-step-m", type=number_type(float, 0.0, True), default=0.10,
                      help="bases rounded down and tops up to this step (default 0.10)")
-    ply.add_argument("--ceiling-m", type=_number(0.0, True), default=None,
+    ply.add_argument("--ceiling-m", type=number_type(float, 0.0, True), default=None,
                      help="room height above the floor (default: found in the scan)")
     ply.add_argument("--dock", type=_xyz, metavar="X,Y,Z", help="the dock place, room frame (default: none)")
-    ply.add_argument("--seed", type=_number(0, False, int), default=0, help="RANSAC seed")
+    ply.add_argument("--seed", type=number_type(int, 0, False), default=0, help="RANSAC seed")
     ply.set_defaults(handler=_cmd_ply)
 
 
