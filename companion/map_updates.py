@@ -57,7 +57,9 @@ class MapHolder:
             raw = self._raw
         if raw is None:
             raw = self._reload()
-        new_raw = updated_raw(raw, obstacles)
+        size = (raw.get("room") or {}).get("size") if isinstance(raw, dict) else None
+        fitted = fitted_in_room(obstacles, size) if isinstance(size, list | tuple) and len(size) == 3 else obstacles
+        new_raw = updated_raw(raw, fitted)
         new_raw["places"] = uncovered_places(new_raw.get("places") or {}, obstacles, self.profile.clearance_m)
         return new_raw
 
@@ -123,6 +125,30 @@ def updated_raw(raw: Any, obstacles: Sequence[Any]) -> dict[str, Any]:
         else:
             raise MapError("map_update", f"obstacles[{i}].index", "no such obstacle", index)
     return new_raw  # type: ignore[no-any-return]
+
+
+def fitted_in_room(cylinders: Sequence[Any], size_m: Sequence[float]) -> list[dict[str, Any]]:
+    """Sensed cylinders made to fit the room (pure): one that reaches through a wall or the ceiling (a person by
+    the wall, inflated by the clearance) becomes the box of its bounding square cut at the walls, its top cut
+    at the ceiling: larger than the cylinder inside the room, so nothing is given up, and a valid map
+    obstacle. A cylinder wholly inside is kept as it is; one wholly outside is left out."""
+    X, Y, Z = (float(v) for v in size_m)
+    out = []
+    for c in cylinders:
+        (cx, cy), r = (float(v) for v in c["center"]), float(c["radius"])
+        base = float(c.get("base", 0.0))
+        top = min(base + float(c["height"]), Z)
+        x0, x1, y0, y1 = max(cx - r, 0.0), min(cx + r, X), max(cy - r, 0.0), min(cy + r, Y)
+        if x1 - x0 <= 1e-3 or y1 - y0 <= 1e-3 or top - base <= 1e-3:
+            continue
+        if (x0, x1, y0, y1) == (cx - r, cx + r, cy - r, cy + r) and top == base + float(c["height"]):
+            out.append(dict(c))
+            continue
+        box = {k: v for k, v in c.items() if k not in ("shape", "center", "radius", "height", "base")}
+        box.update(shape="box", center=[round(0.5 * (x0 + x1), 3), round(0.5 * (y0 + y1), 3)],
+                   size=[round(x1 - x0, 3), round(y1 - y0, 3)], height=round(top - base, 3), base=round(base, 3))
+        out.append(box)
+    return out
 
 
 def uncovered_places(places: dict[str, Any], cylinders: Sequence[Any], clearance_m: float) -> dict[str, Any]:

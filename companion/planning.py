@@ -136,19 +136,21 @@ def _directions(n: int = 200) -> np.ndarray:
 
 def escape_start(room_map: Any, start_m: Vec3, profile: SafetyProfile, *, max_escape_m: float = ESCAPE_MAX_M,
                  step_m: float = 0.01) -> Vec3:
-    """Where a replan can start: ``start_m`` when it is in the allowed space of ``profile``, else the
-    nearest point ``ESCAPE_MARGIN_M`` inside it, reached by a straight segment that never comes closer to
-    the un-inflated geometry (obstacle surfaces, walls, ceiling, floor, the vehicle's radius around its
-    centre, no buffer) than the start already is.
+    """Where a replan can start: ``start_m`` when it is in the space a plan may use (the profile's clearance
+    and the no-overfly columns: ``RoomMap.planning_margin``), else the nearest point ``ESCAPE_MARGIN_M``
+    inside it, reached by a straight segment that never comes closer to the un-inflated geometry (obstacle
+    surfaces, walls, ceiling, floor, the vehicle's radius around its centre, no buffer) than the start
+    already is.
 
-    A replan after the estimate drifted toward an obstacle (or the vehicle coasted on after a hold) starts
-    inside the buffer, or even within the vehicle's radius of a surface according to the estimate, which
-    the planner refuses; moving straight away from it is the safest thing the vehicle can do. Raises
-    :class:`PlanningError` when the start lies inside an obstacle or outside the room (the estimate says
-    it collided) or no such point lies within ``max_escape_m``. Metres, room frame; pure.
+    A replan after the estimate drifted toward an obstacle (or the vehicle coasted on after a hold, or backed
+    away from a person over the dining table) starts inside the buffer or a no-overfly column, or even
+    within the vehicle's radius of a surface according to the estimate, which the planner refuses; moving
+    straight away from it is the safest thing the vehicle can do. Raises :class:`PlanningError` when the
+    start lies inside an obstacle or outside the room (the estimate says it collided) or no such point lies
+    within ``max_escape_m``. Metres, room frame; pure.
     """
     p = np.asarray(start_m, dtype=float)
-    if float(room_map.clearance_margin(p[None, :], profile)[0]) >= 0.0:
+    if float(room_map.planning_margin(p[None, :], profile)[0]) >= 0.0:
         return start_m
     solid = replace(profile, vehicle_radius_m=0.0, buffer_m=0.0, floor_m=0.0)
     if float(room_map.clearance_margin(p[None, :], solid)[0]) < 0.0:
@@ -158,7 +160,7 @@ def escape_start(room_map: Any, start_m: Vec3, profile: SafetyProfile, *, max_es
     dirs = _directions()
     for d in np.arange(step_m, max_escape_m + step_m / 2, step_m):
         cand = p + d * dirs
-        margin = room_map.clearance_margin(cand, profile)
+        margin = room_map.planning_margin(cand, profile)
         for k in np.argsort(-margin):
             if margin[k] < ESCAPE_MARGIN_M:
                 break

@@ -28,10 +28,13 @@ def _segment(a: FloatArray, b: FloatArray) -> FloatArray:
 
 
 def move_is_free(room_map: RoomMap, start_m: FloatArray, end_m: FloatArray, profile: SafetyProfile,
-                 keepouts: Sequence[Keepout] = ()) -> bool:
-    """The straight move keeps the map clearances, and ends outside every keep-out it did not start in."""
+                 keepouts: Sequence[Keepout] = (), no_overfly: bool = False) -> bool:
+    """The straight move keeps the map clearances (with ``no_overfly``, the no-overfly columns too: where it
+    ends is then a start the planner accepts), and ends outside every keep-out it did not start in."""
     pts = _segment(np.asarray(start_m, float), np.asarray(end_m, float))
     if float(np.min(room_map.clearance_margin(pts, profile))) < 0.0:
+        return False
+    if no_overfly and float(np.min(room_map.planning_margin(pts[-1:], profile))) < 0.0:
         return False
     for k in keepouts:
         a, b = np.asarray(k.a_xy_m, float), np.asarray(k.b_xy_m, float)
@@ -48,7 +51,9 @@ def retreat_setpoint(room_map: RoomMap, position_m: Vec3, person_xy_m: tuple[flo
 
     Preferred direction: off the walking person's line (perpendicular to the velocity, on the vehicle's
     side); for a standing person straight away from them. Then the preferred direction turned by
-    30, 60, 90 and 120 degrees either way. None when no direction is free (cornered).
+    30, 60, 90 and 120 degrees either way. Every direction is first tried for an end point outside the
+    no-overfly columns (the replan that follows starts there), then for any free end point. None when no
+    direction is free (cornered).
     """
     x = np.asarray(position_m, dtype=float)
     p = np.asarray(person_xy_m, dtype=float)
@@ -66,16 +71,17 @@ def retreat_setpoint(room_map: RoomMap, position_m: Vec3, person_xy_m: tuple[flo
     else:
         base = away
     theta0 = math.atan2(base[1], base[0])
-    for scale in (1.0, 0.5):
-        for off in RETREAT_OFFSETS_DEG:
-            th = theta0 + math.radians(off)
-            d = np.array([math.cos(th), math.sin(th)])
-            if float(d @ (p - x[:2])) > 0.0:  # never toward the person
-                continue
-            end = x.copy()
-            end[:2] += distance_m * scale * d
-            if move_is_free(room_map, x, end, profile, keepouts):
-                return (float(end[0]), float(end[1]), float(end[2]))
+    for no_overfly in (True, False):  # first where a plan may start (not over the dining table), then anywhere
+        for scale in (1.0, 0.5):
+            for off in RETREAT_OFFSETS_DEG:
+                th = theta0 + math.radians(off)
+                d = np.array([math.cos(th), math.sin(th)])
+                if float(d @ (p - x[:2])) > 0.0:  # never toward the person
+                    continue
+                end = x.copy()
+                end[:2] += distance_m * scale * d
+                if move_is_free(room_map, x, end, profile, keepouts, no_overfly):
+                    return (float(end[0]), float(end[1]), float(end[2]))
     return None
 
 

@@ -64,7 +64,8 @@ class Perception:
         self.scan_clock = scan_clock
         self.poses = PoseHistory(max_extrapolation_s=config.pose_max_extrapolation_s)
         self.fc_clock = ClockOffset()
-        self.explainer = MapExplainer(room_map, config.explained_tolerance_m, config.vertical_band_m)
+        self.explainer = MapExplainer(room_map, config.explained_tolerance_m, config.vertical_band_m,
+                                      config.explained_tolerance_max_m, config.noise_sigmas)
         self.tracker = Tracker(config)
         self.state = ReactionState()
         self.last: ScanResult | None = None
@@ -127,7 +128,7 @@ class Perception:
             self.dropped_scans += 1
             return None
         placed = place_scan(scan, pose, self._north_room_rad, self.config.sensor_forward_m)
-        mask = self.explainer.explained(placed.points_m)
+        mask = self.explainer.explained(placed.points_m, learn=True)
         unexplained = placed.points_m[~mask]
         clusters = cluster_points(unexplained[:, :2], placed.origin_m[:2], self.config.cluster_gap_m,
                                   self.config.min_cluster_points)
@@ -142,10 +143,15 @@ class Perception:
     def tracks(self) -> tuple[Track, ...]:
         return tuple(self.tracker.tracks)
 
+    @property
+    def confirmed_tracks(self) -> tuple[Track, ...]:
+        """The tracks the reaction acts on: seen in ``confirm_scans`` scans in a row (once, then for good)."""
+        return tuple(tr for tr in self.tracker.tracks if tr.confirmed)
+
     def react(self, now_s: float, position_m: Vec3, velocity_m_s: Vec3, path_ahead_m: np.ndarray | None,
               cruise_speed_m_s: float, *, in_flight: bool = True, return_feasible: bool = True) -> Decision:
         """One tick of the reaction rules; keeps the hysteresis state between ticks."""
-        sit = Situation(now_s, position_m, velocity_m_s, path_ahead_m, cruise_speed_m_s, self.tracks,
+        sit = Situation(now_s, position_m, velocity_m_s, path_ahead_m, cruise_speed_m_s, self.confirmed_tracks,
                         None if self.last is None else self.last.scan, self.last_scan_s, in_flight,
                         return_feasible)
         decision, self.state = decide(self.state, sit, self.config, self.profile, self.room_map)

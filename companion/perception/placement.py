@@ -8,8 +8,16 @@ are ignored: a few degrees of tilt move a return at 4 m by about 0.1-0.3 m verti
 
 Separation (:class:`MapExplainer`): a return is explained when its horizontal distance to a wall of the room
 or to the footprint of a mapped obstacle whose vertical extent reaches within ``vertical_band_m`` of the scan
-height is at most ``explained_tolerance_m``; returns outside the room are explained too (seen through a
-door or past a wall's end, nothing the vehicle can fly into). Distances are ``mission.geometry``'s exact ones.
+height is at most the tolerance; returns outside the room are explained too (seen through a door or past
+a wall's end, nothing the vehicle can fly into). Distances are ``mission.geometry``'s exact ones.
+
+The tolerance adapts to the sensor (:class:`ResidualNoise`): ``explained_tolerance_m`` is its floor, and it
+rises to ``|median| + noise_sigmas * sigma`` of the recent residuals (signed distances of returns within the
+floor of a mapped surface; sigma from their median absolute deviation), capped at
+``explained_tolerance_max_m``. A depth camera in low light, or furniture a few centimetres off the map,
+spreads the returns round the surfaces they hit; a fixed 0.15 m would leave one return in twenty beyond it,
+each one an obstacle nobody put there. Only returns already explained by the floor feed the estimate, so a
+person standing near a wall never widens it.
 """
 
 from __future__ import annotations
@@ -88,12 +96,48 @@ def place_vertical(reading: RangeReading, pose: Pose) -> tuple[float, float, flo
     return (x, y, z + dz)
 
 
+class ResidualNoise:
+    """Running robust spread of the residuals of explained returns (m): median and MAD of the last ``window``.
+
+    Pure; ``update`` with each scan's residuals (signed distances to the nearest mapped surface).
+    """
+
+    MIN_SAMPLES = 200  # below this, the floor tolerance alone
+
+    def __init__(self, window: int = 3000):
+        self._buf = np.zeros(window)
+        self._n = 0
+        self._i = 0
+
+    def update(self, residuals_m: FloatArray) -> None:
+        r = np.asarray(residuals_m, dtype=float).ravel()[-len(self._buf):]
+        k = len(r)
+        if k == 0:
+            return
+        idx = (self._i + np.arange(k)) % len(self._buf)
+        self._buf[idx] = r
+        self._i = int((self._i + k) % len(self._buf))
+        self._n = min(self._n + k, len(self._buf))
+
+    def tolerance_m(self, floor_m: float, cap_m: float, sigmas: float) -> float:
+        if self._n < self.MIN_SAMPLES:
+            return floor_m
+        r = self._buf[: self._n]
+        median = float(np.median(r))
+        sigma = 1.4826 * float(np.median(np.abs(r - median)))
+        return float(min(cap_m, max(floor_m, abs(median) + sigmas * sigma)))
+
+
 class MapExplainer:
     """Which returns the static map explains (see the module text)."""
 
-    def __init__(self, room_map: RoomMap, tolerance_m: float = 0.15, vertical_band_m: float = 0.5):
+    def __init__(self, room_map: RoomMap, tolerance_m: float = 0.15, vertical_band_m: float = 0.5,
+                 tolerance_max_m: float | None = None, noise_sigmas: float = 4.0):
         self.room_map = room_map
-        self.tolerance_m = tolerance_m
+        self.floor_tolerance_m = tolerance_m
+        self.tolerance_max_m = tolerance_m if tolerance_max_m is None else max(tolerance_m, tolerance_max_m)
+        self.noise_sigmas = noise_sigmas
+        self.noise = ResidualNoise()
         self.vertical_band_m = vertical_band_m
         self._arrays: ObstacleArrays = room_map.arrays
         self._size = np.asarray(room_map.size_m, dtype=float)
@@ -117,9 +161,19 @@ class MapExplainer:
             d = np.minimum(d, d_obs.min(axis=1))
         return d
 
-    def explained(self, points_m: FloatArray) -> NDArray[np.bool_]:
-        """Mask (K,): True where the map explains the return."""
-        return self.horizontal_distance(points_m) <= self.tolerance_m
+    @property
+    def tolerance_m(self) -> float:
+        """The tolerance in force (m): the floor, widened by the measured residual noise up to the cap."""
+        return self.noise.tolerance_m(self.floor_tolerance_m, self.tolerance_max_m, self.noise_sigmas)
+
+    def explained(self, points_m: FloatArray, learn: bool = False) -> NDArray[np.bool_]:
+        """Mask (K,): True where the map explains the return; ``learn`` feeds the residual noise estimate
+        (after judging this scan) with the returns inside the floor tolerance."""
+        d = self.horizontal_distance(points_m)
+        mask = d <= self.tolerance_m
+        if learn:
+            self.noise.update(d[np.abs(d) <= self.floor_tolerance_m])
+        return mask
 
     def vertical_explained(self, point_m: tuple[float, float, float]) -> bool:
         """A down/up return explained by the floor, the ceiling or a mapped obstacle (3-D distance)."""

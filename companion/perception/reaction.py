@@ -3,9 +3,10 @@
 Rules, first match wins (every decision carries a :class:`SenseReason` and a human-readable detail):
 
 1. No scan for ``timeout_s`` in flight: FAILSAFE ``SENSOR_TIMEOUT`` (hold, then land; see :data:`ACTIONS`).
-2. A person-like track approaching within ``clearance + person_clearance`` of the vehicle, or a walking
-   person whose swept path (``person_horizon_s`` ahead) reaches the vehicle: RETREAT to a setpoint off the
-   person's line, never toward them, free on the map; HOLD ``CORNERED`` when no direction is free.
+2. A person (a track seen moving: the velocity of one that never moved is jitter) approaching within
+   ``clearance + person_clearance`` of the vehicle, or a walking person whose swept path
+   (``person_horizon_s`` ahead) reaches the vehicle: RETREAT to a setpoint off the person's line, never
+   toward them, free on the map; HOLD ``CORNERED`` when no direction is free.
 3. Blocked (held or retreating) for ``blocked_timeout_s``: RETURN_TO_DOCK (``blocked_action: dock`` and the
    caller says the return is feasible) or LAND at the nearest free floor spot.
 4. Hovering (no path): GO at speed 0 (nothing to govern).
@@ -167,6 +168,10 @@ def _surface_m(tr: Track, x: np.ndarray, t: float, config: SensingConfig) -> flo
 
 
 def _approaching(tr: Track, x: np.ndarray, t: float, config: SensingConfig, reach_m: float) -> bool:
+    """A person coming at the vehicle. Only a track seen moving (PERSON) has a velocity worth believing: the
+    filtered velocity of one that never moved is its returns' jitter, and backing away from it is a phantom."""
+    if tr.kind is not ObstacleKind.PERSON:
+        return False
     p = np.asarray(tr.predicted_xy(t, config.coast_s))
     rel = x[:2] - p
     dist = float(np.hypot(*rel))
@@ -175,7 +180,7 @@ def _approaching(tr: Track, x: np.ndarray, t: float, config: SensingConfig, reac
     radius = _radius(tr, config)
     if dist - radius < reach_m and closing > config.retreat_closing_m_s:
         return True
-    if tr.kind is ObstacleKind.PERSON and tr.speed_m_s > config.moving_speed_m_s and closing > 0.0:
+    if tr.speed_m_s > config.moving_speed_m_s and closing > 0.0:
         ab = np.asarray(tr.velocity_xy_m_s) * config.person_horizon_s
         denom = float(ab @ ab)
         s = float(np.clip((rel @ ab) / denom, 0.0, 1.0)) if denom > 1e-12 else 0.0

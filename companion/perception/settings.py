@@ -37,10 +37,13 @@ class SensingConfig:
     hold_speed_m_s: float = 0.05  # a governed speed below this is a hold
     resume_clear_s: float = 1.0  # the way must stay clear this long before going on after a hold
     resume_margin_m: float = 0.3  # ... with this much free distance beyond the stopping distance
-    explained_tolerance_m: float = 0.15  # a return this close to a mapped surface is the map's
+    explained_tolerance_m: float = 0.15  # a return this close to a mapped surface is the map's (the floor)
+    explained_tolerance_max_m: float = 0.3  # ... widened by the measured residual noise at most to this
+    noise_sigmas: float = 4.0  # the widened tolerance: |median| + this many sigmas of the residuals
     vertical_band_m: float = 0.5  # mapped obstacles this far above/below the scan plane still explain
     cluster_gap_m: float = 0.4  # returns closer than this belong to one obstacle
     min_cluster_points: int = 1
+    confirm_scans: int = 3  # a track counts (for reactions) once seen in this many scans in a row
     gate_m: float = 0.6  # association distance beyond the predicted position
     alpha: float = 0.5  # alpha-beta filter gains
     beta: float = 0.17
@@ -98,6 +101,10 @@ class SensingConfig:
                 raise SensingConfigError(f"{where}: {text} (got {value!r})")
             values[key] = number
         config = replace(SensingConfig(), **values)
+        if config.explained_tolerance_max_m < config.explained_tolerance_m:
+            raise SensingConfigError(f"{source}: {section}.explained_tolerance_max_m: must be >= "
+                                     f"explained_tolerance_m ({config.explained_tolerance_m:g}) "
+                                     f"(got {config.explained_tolerance_max_m!r})")
         if config.stale_s > config.timeout_s:
             raise SensingConfigError(f"{source}: {section}.stale_s: must be <= timeout_s "
                                      f"({config.timeout_s:g}) (got {config.stale_s!r})")
@@ -114,6 +121,8 @@ _RANGES: dict[str, tuple[float, float, bool]] = {
     "creep_speed_m_s": (0.0, 0.2, True),  # the rule: creep at most 0.2 m/s without data ahead
     "hold_speed_m_s": (0.0, 0.2, True),
     "explained_tolerance_m": (0.0, 1.0, False),
+    "explained_tolerance_max_m": (0.0, 1.0, False),
+    "noise_sigmas": (0.0, 10.0, False),
     "vertical_band_m": (0.0, 5.0, False),
     "alpha": (0.0, 1.0, True),
     "beta": (0.0, 2.0, True),

@@ -14,6 +14,12 @@ position) and an alpha-beta filter per track (constant velocity). Classification
   (or a chair: a horizontal scan cannot tell). It keeps the person clearance.
 * OBJECT: never seen moving and wider than a person.
 
+Confirmation: a track counts for the reaction (:attr:`Track.confirmed`) once it was associated in
+``confirm_scans`` scans in a row that could see it (a scan in which it lay in view and was not associated
+restarts the count; a scan that could not see it leaves the count alone). Once confirmed, for good. Noise
+beyond the map's tolerance scatters single returns from scan to scan; a person, a pet or a chair is there
+in every scan.
+
 Expiry: a track whose predicted position lies in the current field of view and within range, where the
 sensor measures free space at least ``miss_margin_m`` beyond it, misses; ``expire_misses`` misses in a row
 drop it. A track out of view (or occluded) is kept, extrapolated for at most ``coast_s``, until
@@ -74,6 +80,8 @@ class Track:
     seen_moving: bool = False
     kind: ObstacleKind = ObstacleKind.PERSON_SIZED
     static_since_s: float = 0.0  # since when it has not moved (first_seen_s if it never did)
+    seen_streak: int = 1  # scans in a row (of those that could see it) it was associated in
+    confirmed: bool = False  # seen in confirm_scans scans in a row, once
 
     @property
     def speed_m_s(self) -> float:
@@ -178,7 +186,7 @@ class Tracker:
     def _new(self, c: Cluster, t: float) -> Track:
         kind = ObstacleKind.PERSON_SIZED if c.width_m <= self.config.person_max_width_m else ObstacleKind.OBJECT
         track = Track(self._next_id, c.center_xy_m, (0.0, 0.0), c.radius_m, c.width_m, t, t, t, 1,
-                      kind=kind, static_since_s=t)
+                      kind=kind, static_since_s=t, confirmed=self.config.confirm_scans <= 1)
         self._next_id += 1
         return track
 
@@ -200,7 +208,9 @@ class Tracker:
             kind = ObstacleKind.PERSON_SIZED if width <= cfg.person_max_width_m else ObstacleKind.OBJECT
         return replace(tr, position_xy_m=(px, py), velocity_xy_m_s=(vx, vy), radius_m=0.5 * width, width_m=width,
                        last_seen_s=t, updated_s=t, hits=tr.hits + 1, misses=0, moving_streak=streak,
-                       seen_moving=seen_moving, kind=kind, static_since_s=t if moving else tr.static_since_s)
+                       seen_moving=seen_moving, kind=kind, static_since_s=t if moving else tr.static_since_s,
+                       seen_streak=tr.seen_streak + 1,
+                       confirmed=tr.confirmed or tr.seen_streak + 1 >= cfg.confirm_scans)
 
     def _unseen(self, tr: Track, scan: PlacedScan, pred: tuple[float, float]) -> Track | None:
         cfg, t = self.config, scan.time_s
@@ -210,6 +220,8 @@ class Tracker:
         misses = tr.misses + 1 if miss else tr.misses
         if misses >= cfg.expire_misses:
             return None
+        if miss is not None and tr.seen_streak:  # in view and not seen: the count starts again
+            tr = replace(tr, seen_streak=0)
         if t - tr.last_seen_s >= cfg.coast_s:  # stop extrapolating: hold it where it was last expected
             return replace(tr, position_xy_m=pred, velocity_xy_m_s=(0.0, 0.0), updated_s=t, misses=misses)
         return replace(tr, misses=misses)

@@ -70,6 +70,8 @@ CASES = [
      ReactionState(), Reaction.GO, SenseReason.CLEAR, "clear"),
     ("person walking up to the drone", situation([track(2.35, 3.0, vx=-1.0, kind=ObstacleKind.PERSON)], path=None),
      ReactionState(), Reaction.RETREAT, SenseReason.PERSON_APPROACHING, "backing away: person 1.1 m away"),
+    ("never-moved track whose jitter points at the drone: no retreat",
+     situation([track(2.35, 3.0, vx=-0.4)], path=None), ReactionState(), Reaction.GO, SenseReason.CLEAR, "clear"),
     ("hovering, nobody near", situation(path=None), ReactionState(), Reaction.GO, SenseReason.CLEAR, "clear"),
     ("held, clear but not long enough", situation(), ReactionState(holding=True, blocked_since_s=T - 3),
      Reaction.HOLD, SenseReason.CLEAR, "waiting: clear for 0.0 s of 1.0 s"),
@@ -174,3 +176,17 @@ def test_land_spot_is_free_and_near():
 
 def test_sensor_timeout_action_is_land():
     assert ACTIONS[SenseReason.SENSOR_TIMEOUT] is Action.LAND
+
+
+def test_backing_away_from_a_walking_person_never_ends_over_the_dining_table():
+    """Measured in the crossing scenario: straight off the person's line lies over the dining table (a
+    no-overfly piece, 0.5 m below); the retreat turns to a point a plan may start from."""
+    from companion.perception.escape import retreat_setpoint
+    from tests.helpers.sitl import REPO_ROOT
+
+    apartment = parse_map(__import__("yaml").safe_load((REPO_ROOT / "config/rooms/apartment.yaml").read_text()))
+    here = (3.69, 4.27, 1.25)
+    target = retreat_setpoint(apartment, here, (3.9, 5.3), (0.0, -1.0), NORMAL, 1.0)
+    assert target is not None
+    assert apartment.planning_margin(np.array([target]), NORMAL)[0] >= 0.0
+    assert np.dot(np.subtract(target[:2], here[:2]), np.subtract((3.9, 5.3), here[:2])) <= 0.0  # not toward them

@@ -61,3 +61,18 @@ def test_a_wall_counts_like_an_obstacle() -> None:
     start = (0.2, 2.0, 1.0)  # 0.2 m from the west wall
     free = escape_start(ROOM, start, NORMAL)
     assert free[0] == pytest.approx(0.35 + ESCAPE_MARGIN_M, abs=0.02)
+
+
+def test_a_start_in_a_no_overfly_column_escapes_out_of_it():
+    """Backed away from a person to 1.25 m over the edge of the dining table (0.75 m high, no-overfly): the
+    replan starts at the nearest point out of its inflated column, not over the table."""
+    from mission.roommap import load_map
+    from tests.helpers.sitl import REPO_ROOT
+
+    apartment = load_map(REPO_ROOT / "config" / "rooms" / "apartment.yaml")
+    start = (2.137, 4.547, 1.248)  # measured: where the crossing scenario's retreat ended
+    assert apartment.clearance_margin(np.array([start]), NORMAL)[0] >= 0.0  # nothing to touch there
+    assert apartment.planning_margin(np.array([start]), NORMAL)[0] < 0.0  # but no plan may start there
+    q = escape_start(apartment, start, NORMAL)
+    assert apartment.planning_margin(np.array([q]), NORMAL)[0] >= ESCAPE_MARGIN_M - 1e-9
+    assert np.linalg.norm(np.subtract(q, start)) < 0.3
