@@ -20,6 +20,8 @@ FloatArray = NDArray[np.float64]
 Vec3 = tuple[float, float, float]
 CHECK_STEP_M = 0.02
 RETREAT_OFFSETS_DEG = (0.0, 30.0, -30.0, 60.0, -60.0, 90.0, -90.0, 120.0, -120.0)
+RETREAT_SCALES = (1.0, 0.75, 0.5)
+RETREAT_TIE_M = 0.05  # retreat candidates this close in distance from the person's path count as equal
 
 
 def _segment(a: FloatArray, b: FloatArray) -> FloatArray:
@@ -44,16 +46,34 @@ def move_is_free(room_map: RoomMap, start_m: FloatArray, end_m: FloatArray, prof
     return True
 
 
+def braking_point(position_m: FloatArray, velocity_m_s: Vec3, brake_accel_m_s2: float) -> FloatArray:
+    """Where a vehicle moving at ``velocity_m_s`` (horizontal part) stops when it brakes at
+    ``brake_accel_m_s2``: ``position + v |v| / (2 a)`` (m, room frame)."""
+    v = np.array([velocity_m_s[0], velocity_m_s[1], 0.0])
+    return np.asarray(position_m, dtype=float) + v * (float(np.hypot(v[0], v[1])) / (2.0 * brake_accel_m_s2))
+
+
 def retreat_setpoint(room_map: RoomMap, position_m: Vec3, person_xy_m: tuple[float, float],
                      person_velocity_xy_m_s: tuple[float, float], profile: SafetyProfile, distance_m: float,
-                     keepouts: Sequence[Keepout] = (), moving_speed_m_s: float = 0.3) -> Vec3 | None:
-    """A point ``distance_m`` (or half of it) away, never toward the person, free on the map.
+                     keepouts: Sequence[Keepout] = (), moving_speed_m_s: float = 0.3,
+                     velocity_m_s: Vec3 = (0.0, 0.0, 0.0), brake_accel_m_s2: float = 1.0,
+                     horizon_s: float = 2.0) -> Vec3 | None:
+    """A point ``distance_m`` (or three quarters or half of it) away, never toward the person, free on the map.
 
-    Preferred direction: off the walking person's line (perpendicular to the velocity, on the vehicle's
-    side); for a standing person straight away from them. Then the preferred direction turned by
-    30, 60, 90 and 120 degrees either way. Every direction is first tried for an end point outside the
+    Candidates: the preferred direction, off the walking person's line (perpendicular to the velocity, on
+    the vehicle's side), for a standing person straight away from them; then that direction turned by 30,
+    60, 90 and 120 degrees either way; each at the full, three-quarter and half distance. Of the free ones
+    the one farthest from the person's path over ``2 horizon_s`` (a standing person: from the person) wins;
+    within ``RETREAT_TIE_M`` of each other, the earlier in that order. (Measured: taking the first free
+    candidate, full distance before half, the vehicle backed away south-east, ahead of someone walking
+    south, four times in a row into the corner, where they came within 0.27 m; half a metre straight off
+    their line was free.) Every direction is first tried for an end point outside the
     no-overfly columns (the replan that follows starts there), then for any free end point. None when no
-    direction is free (cornered).
+    direction is free (cornered). A vehicle still moving (``velocity_m_s``, braking at ``brake_accel_m_s2``)
+    does not turn on the spot: it carries on to its braking point (:func:`braking_point`) and then follows
+    the move shifted by that overshoot, so the braking and the shifted move must keep the map clearances
+    too (measured: backing away at 0.8 m/s past the bedroom door, the straight move kept 0.39 m from the
+    jamb; the vehicle, carried 0.2 m on by its speed, flew parallel to it and touched the jamb).
     """
     x = np.asarray(position_m, dtype=float)
     p = np.asarray(person_xy_m, dtype=float)
@@ -71,17 +91,31 @@ def retreat_setpoint(room_map: RoomMap, position_m: Vec3, person_xy_m: tuple[flo
     else:
         base = away
     theta0 = math.atan2(base[1], base[0])
+    stop = braking_point(x, velocity_m_s, brake_accel_m_s2)
+    carried = float(np.linalg.norm(stop - x)) > 0.01
+    # the person's path over twice the horizon: a walker's whole pass by the vehicle
+    swept_end = p + (v * 2.0 * horizon_s if speed > moving_speed_m_s else 0.0)
     for no_overfly in (True, False):  # first where a plan may start (not over the dining table), then anywhere
-        for scale in (1.0, 0.5):
-            for off in RETREAT_OFFSETS_DEG:
-                th = theta0 + math.radians(off)
-                d = np.array([math.cos(th), math.sin(th)])
-                if float(d @ (p - x[:2])) > 0.0:  # never toward the person
-                    continue
+        best: tuple[float, FloatArray] | None = None
+        for off in RETREAT_OFFSETS_DEG:
+            th = theta0 + math.radians(off)
+            d = np.array([math.cos(th), math.sin(th)])
+            if float(d @ (p - x[:2])) > 0.0:  # never toward the person
+                continue
+            for scale in RETREAT_SCALES:
                 end = x.copy()
                 end[:2] += distance_m * scale * d
-                if move_is_free(room_map, x, end, profile, keepouts, no_overfly):
-                    return (float(end[0]), float(end[1]), float(end[2]))
+                if not move_is_free(room_map, x, end, profile, keepouts, no_overfly):
+                    continue
+                if carried and not (move_is_free(room_map, x, stop, profile)
+                                    and move_is_free(room_map, stop, end + (stop - x), profile)):
+                    continue
+                gap = float(segment_distance(end[None, :2], p, swept_end)[0])
+                if best is None or gap > best[0] + RETREAT_TIE_M:
+                    best = (gap, end)
+        if best is not None:
+            end = best[1]
+            return (float(end[0]), float(end[1]), float(end[2]))
     return None
 
 

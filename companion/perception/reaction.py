@@ -230,7 +230,8 @@ def decide(state: ReactionState, sit: Situation, config: SensingConfig, profile:
         gap = _surface_m(tr, x, t, config)
         others = [k for k in keepouts if k.track_id != tr.track_id]
         target = retreat_setpoint(room_map, sit.position_m, tr.predicted_xy(t, config.coast_s), tr.velocity_xy_m_s,
-                                  profile, config.retreat_distance_m, others, config.moving_speed_m_s)
+                                  profile, config.retreat_distance_m, others, config.moving_speed_m_s,
+                                  sit.velocity_m_s, config.brake_accel_m_s2, config.person_horizon_s)
         st = blocked(state)
         if target is None:
             return done(Decision(Reaction.HOLD, SenseReason.CORNERED, f"cornered: person {gap:.1f} m away and no "

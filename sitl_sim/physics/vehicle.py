@@ -101,6 +101,7 @@ class QuadrotorVehicle:
         self._inv_esc = 1.0 / p.motor.esc_efficiency
         self._avionics_w = p.avionics_power_w
         self._ir_max = p.motor.resistance_ohm * p.motor.max_current_a
+        self.rest_fast_path = True  # skip integrating a vehicle at rest (see _at_rest); tests compare both
 
     # -- VehicleModel ---------------------------------------------------------------------------------
     @property
@@ -201,6 +202,9 @@ class QuadrotorVehicle:
         ctrl = self.controller
         dec = max(int(ctrl.gains.outer_decimation), 1)
         h_outer = dec * h
+        if self._at_rest(wind):
+            self._run_at_rest(n, dec, h)
+            return
         volts = self._volts
         integrate = self._integrate
         battery_step = self.battery.step
@@ -293,6 +297,32 @@ class QuadrotorVehicle:
         self._step_count = count
         self._time_s = count * h
         self._s = s
+
+    def _at_rest(self, wind: tuple[float, ...]) -> bool:
+        """Disarmed, resting, rotors stopped, no motion, no wind, touching no wall: a fixed point of the
+        integration (the floor contact returns every step to where it began), so nothing but the battery's
+        avionics draw and the clock changes. Saves the 1 kHz integration while the vehicle waits on the
+        ground (most of a test's life before arming and after landing)."""
+        s = self._s
+        return (self.rest_fast_path and not self._armed and self._resting and not self.world.in_contact
+                and wind[0] == 0.0 and wind[1] == 0.0 and wind[2] == 0.0
+                and s[3] == 0.0 and s[4] == 0.0 and s[5] == 0.0 and s[10] == 0.0 and s[11] == 0.0
+                and s[12] == 0.0 and s[13] == 0.0 and s[14] == 0.0 and s[15] == 0.0 and s[16] == 0.0)
+
+    def _run_at_rest(self, n: int, dec: int, h: float) -> None:
+        """``n`` steps at rest: what :meth:`_run`'s loop does there, without integrating (same battery
+        updates: one per outer period, a partial period settled at the end)."""
+        set_vbatt, battery_step = self.controller.set_battery_voltage, self.battery.step
+        avionics_w = self._avionics_w
+        for _ in range(n // dec):
+            set_vbatt(battery_step(avionics_w, dec * h))
+        if n % dec:
+            set_vbatt(battery_step(avionics_w, (n % dec) * h))
+        self._acc = (0.0, 0.0, 0.0)
+        self._power_w = avionics_w
+        self._applied = (0.0, 0.0, 0.0, 0.0)
+        self._step_count += n
+        self._time_s = self._step_count * h
 
     def _contacts(self, s: list[float], h: float, x0: float, y0: float) -> None:
         """Floor contact (no sinking), walls/obstacles, and resting (static friction, level on the legs)

@@ -190,3 +190,42 @@ def test_backing_away_from_a_walking_person_never_ends_over_the_dining_table():
     assert target is not None
     assert apartment.planning_margin(np.array([target]), NORMAL)[0] >= 0.0
     assert np.dot(np.subtract(target[:2], here[:2]), np.subtract((3.9, 5.3), here[:2])) <= 0.0  # not toward them
+
+
+def test_backing_away_while_still_moving_keeps_the_overshoot_clear_of_the_door_jamb():
+    """Measured in the crossing scenario (ArduPilot): backing away at 0.77 m/s south, 0.4 m from the bedroom
+    door, to a point through the door. From a standstill that move is clear; the moving vehicle carried on
+    0.3 m, flew parallel to the move and touched the jamb. Moving, the retreat must pick a move whose braking
+    and shifted line keep the clearances."""
+    from companion.perception.escape import braking_point, retreat_setpoint
+    from tests.helpers.sitl import REPO_ROOT
+
+    apartment = parse_map(__import__("yaml").safe_load((REPO_ROOT / "config/rooms/apartment.yaml").read_text()))
+    here, velocity = (5.3985, 1.7919, 1.0), (0.14, -0.76, 0.0)
+    person, walking = (3.9, 2.0), (0.0, -0.9)
+    at_rest = retreat_setpoint(apartment, here, person, walking, NORMAL, 1.0)
+    assert at_rest == pytest.approx((5.83, 2.04, 1.0), abs=0.01)
+    moving = retreat_setpoint(apartment, here, person, walking, NORMAL, 1.0, velocity_m_s=velocity)
+    assert moving is not None and moving != at_rest
+    stop = braking_point(np.asarray(here), velocity, 1.0)
+
+    def shifted_line(end):  # noqa: ANN001, ANN202
+        return np.linspace(stop, np.asarray(end) + (stop - np.asarray(here)), 200)
+
+    assert np.min(apartment.clearance_margin(shifted_line(moving), NORMAL)) >= 0.0
+    assert np.min(apartment.clearance_margin(shifted_line(at_rest), NORMAL)) < 0.0  # the jamb
+
+
+def test_backing_away_from_a_walker_goes_off_their_line_not_ahead_of_them():
+    """Measured in the crossing scenario (ArduPilot): hovering at (4.8, 3.0) by the living-room wall, someone
+    walking south along x = 3.9 m. A full metre east is blocked by the wall; the first free candidate was a
+    metre south-east, ahead of the walker, and four such retreats ended in the corner 0.27 m from them. Three
+    quarters of a metre straight east is free and as far from their path as anything."""
+    from companion.perception.escape import retreat_setpoint
+    from tests.helpers.sitl import REPO_ROOT
+
+    apartment = parse_map(__import__("yaml").safe_load((REPO_ROOT / "config/rooms/apartment.yaml").read_text()))
+    target = retreat_setpoint(apartment, (4.8, 2.99, 1.0), (3.9, 5.2), (0.0, -1.0), NORMAL, 1.0)
+    assert target is not None
+    assert target[1] == pytest.approx(2.99, abs=0.05)  # not south, ahead of them
+    assert target[0] - 3.9 >= 1.5  # off their line
