@@ -41,7 +41,8 @@ mosquitto:
 
 # The scenarios marked known_defect (strict checks the product does not pass reliably yet), on their own.
 test-known-defects: $(STAMP) chromium mosquitto
-	$(PY) -m pytest -n 2 -m known_defect $(PYTEST_ARGS)
+	@$(PY) -m pytest -n 2 -m known_defect $(PYTEST_ARGS); rc=$$?; \
+	if [ $$rc -eq 5 ]; then echo "make test-known-defects: no scenario is marked known_defect"; exit 0; fi; exit $$rc
 
 demo: $(STAMP)
 	$(PY) -m companion.demo

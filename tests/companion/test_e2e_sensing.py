@@ -56,10 +56,6 @@ def assert_kept_clear_of_people(f, path, *, toward: bool = True):  # type: ignor
 
 # 1.0 m/s: at 1.4 m/s (apartment-crossing-fast.yaml) the loaded SITL, running behind real time, once let the
 # vehicle come to 0.75 m of the person while moving toward them (docs/sensing-companion.md)
-# Known defect (issue 9, measured 16 Dec on the SITL's clock): the crossing passes in some runs and not in
-# others, on both dialects (ArduPilot came within 0.30 m of the person's surface, rule 0.35 m; PX4 failed
-# once of two). Not in `make test` until fixed; `make test-known-defects` runs it (docs/sensing-companion.md).
-@pytest.mark.known_defect
 @pytest.mark.parametrize("dialect, world_name", [("px4", "apartment-crossing"), ("ardupilot", "apartment-crossing")])
 def test_person_crossing_the_path_is_avoided_and_the_mission_completes(flight_factory, dialect, world_name):  # type: ignore[no-untyped-def]
     path = WORLDS / f"{world_name}.yaml"
@@ -74,7 +70,6 @@ def test_person_crossing_the_path_is_avoided_and_the_mission_completes(flight_fa
 
 
 @pytest.mark.slow
-@pytest.mark.known_defect  # issue 9: the wait at the bedroom door has not yet ended in a completed mission
 def test_person_in_the_doorway_for_a_while_is_waited_for(flight_factory):  # type: ignore[no-untyped-def]
     path = WORLDS / "apartment-doorway-brief.yaml"
     f = flight_factory(APARTMENT, "--world", str(path), config=config(sensing={"blocked_timeout_s": 60.0}),
