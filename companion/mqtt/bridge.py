@@ -17,6 +17,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import queue
+import socket
 import ssl
 import threading
 from collections.abc import Callable
@@ -129,6 +130,8 @@ class MqttBridge:
         """Connect and start the threads. Raises :class:`MqttError` when the broker refuses the login; a broker
         that cannot be reached within ``timeout_s`` is only logged (it is retried in the background)."""
         s = self.settings
+        if s.tls:
+            check_tls(s, timeout_s)
         try:
             self.client.connect_async(s.host, s.port, KEEPALIVE_S)
         except (OSError, ValueError) as exc:
@@ -319,6 +322,26 @@ class MqttBridge:
             self._published.update(changed)
         for topic, text in changed.items():
             self.client.publish(topic, text, qos=QOS, retain=True)
+
+
+def check_tls(settings: BridgeSettings, timeout_s: float) -> None:
+    """One TLS handshake with the broker before paho's thread takes over: a certificate that does not verify
+    is a configuration error (``mqtt.ca_file``), reported as one line, not retried for ever in the background
+    as an unreachable broker is. A broker that cannot be reached is left to the background retries."""
+    s = settings
+    context = ssl.create_default_context(cafile=s.ca_file)
+    try:
+        with socket.create_connection((s.host, s.port), timeout=timeout_s) as raw, \
+                context.wrap_socket(raw, server_hostname=s.host):
+            return
+    except ssl.SSLCertVerificationError as exc:
+        raise MqttError(f"{s.where}: TLS: the broker's certificate does not verify ({exc.verify_message}); "
+                        f"mqtt.ca_file: {s.ca_file or 'the system CA store'}") from None
+    except ssl.SSLError as exc:
+        raise MqttError(f"{s.where}: TLS handshake failed ({exc.reason or exc}); is port {s.port} a TLS "
+                        "listener (mqtt.tls)?") from None
+    except OSError:
+        return  # not reachable now: paho retries in the background, and says so
 
 
 def start_for_daemon(cfg: MqttConfig, inner: Handler, room_map: Callable[[], RoomMap], limiter: TokenBucket,

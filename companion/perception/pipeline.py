@@ -53,6 +53,9 @@ class ScanResult:
     scan: PlacedScan | None = field(default=None, compare=False)
 
 
+SCAN_INTERVALS = 20  # scan arrival intervals kept for the median
+
+
 class Perception:
     """Live obstacle layer + reaction state for one flight (see the module text)."""
 
@@ -73,6 +76,7 @@ class Perception:
         self.height_above_ground_m: float | None = None
         self.below_unexplained: bool = False  # the down range hits something the map does not have
         self.dropped_scans = 0
+        self._scan_intervals: list[float] = []  # the last arrival intervals of usable scans (s)
         self._north_room_rad = alignment.ned_yaw_to_room(0.0)
 
     # ---- input
@@ -133,6 +137,8 @@ class Perception:
         clusters = cluster_points(unexplained[:, :2], placed.origin_m[:2], self.config.cluster_gap_m,
                                   self.config.min_cluster_points)
         tracks = tuple(self.tracker.update(clusters, placed))
+        if self.last_scan_s is not None and now_s > self.last_scan_s:
+            self._scan_intervals = (self._scan_intervals + [now_s - self.last_scan_s])[-SCAN_INTERVALS:]
         self.last_scan_s = now_s
         self.last = ScanResult(placed.time_s, placed.points_m[mask], unexplained, tracks, placed)
         return self.last
@@ -144,6 +150,14 @@ class Perception:
         return tuple(self.tracker.tracks)
 
     @property
+    def confirm_delay_s(self) -> float:
+        """How long a new obstacle waits for its confirmation: ``confirm_scans - 1`` times the median interval
+        of the last scans (s); 0 before two scans came."""
+        if not self._scan_intervals:
+            return 0.0
+        return (self.config.confirm_scans - 1) * float(np.median(self._scan_intervals))
+
+    @property
     def confirmed_tracks(self) -> tuple[Track, ...]:
         """The tracks the reaction acts on: seen in ``confirm_scans`` scans in a row (once, then for good)."""
         return tuple(tr for tr in self.tracker.tracks if tr.confirmed)
@@ -153,7 +167,7 @@ class Perception:
         """One tick of the reaction rules; keeps the hysteresis state between ticks."""
         sit = Situation(now_s, position_m, velocity_m_s, path_ahead_m, cruise_speed_m_s, self.confirmed_tracks,
                         None if self.last is None else self.last.scan, self.last_scan_s, in_flight,
-                        return_feasible)
+                        return_feasible, self.confirm_delay_s)
         decision, self.state = decide(self.state, sit, self.config, self.profile, self.room_map)
         return decision
 

@@ -76,7 +76,8 @@ class Situation:
 
     ``path_ahead_m`` (M, 3): the remaining planned path starting at the vehicle, or None when hovering.
     ``scan``: the latest placed scan (its ``time_s`` on the same clock). ``last_scan_s``: when the last scan
-    arrived (None: never).
+    arrived (None: never). ``confirm_delay_s``: how long an obstacle seen for the first time waits before it
+    counts (``confirm_scans - 1`` scan intervals); the governor adds it to its reaction time.
     """
 
     time_s: float
@@ -89,6 +90,7 @@ class Situation:
     last_scan_s: float | None = None
     in_flight: bool = True
     return_feasible: bool = True
+    confirm_delay_s: float = 0.0  # how long a new obstacle waits for confirmation (scans in a row) (s)
 
 
 @dataclass(frozen=True)
@@ -271,7 +273,8 @@ def decide(state: ReactionState, sit: Situation, config: SensingConfig, profile:
                              obstacles=obstacles, free_distance_m=free.distance_m), st)
 
     # 6. the governor, with the hold hysteresis
-    age = 0.0 if sit.scan is None else max(t - sit.scan.time_s, 0.0)
+    # the reaction waits for the data's age and for a new obstacle's confirmation: both count as delay
+    age = (0.0 if sit.scan is None else max(t - sit.scan.time_s, 0.0)) + max(sit.confirm_delay_s, 0.0)
     speed = min(sit.cruise_speed_m_s, allowed_speed_m_s(free.distance_m, config, age))
     what = "obstacle"
     reason = SenseReason.OBSTACLE_AHEAD

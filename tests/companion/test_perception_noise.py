@@ -113,3 +113,10 @@ def test_the_explainer_learns_only_when_asked():
     assert ex.noise._n == 0
     ex.explained(far, learn=True)
     assert ex.noise._n == 500
+
+
+def test_the_confirmation_delay_is_measured_from_the_scan_rate():
+    p = Perception(ROOM, SensingConfig(confirm_scans=3))
+    assert p.confirm_delay_s == 0.0
+    fly_past(p, np.random.default_rng(3), seconds=2.0)  # 15 Hz
+    assert p.confirm_delay_s == pytest.approx(2.0 / RATE_HZ, rel=0.05)

@@ -229,3 +229,13 @@ def test_backing_away_from_a_walker_goes_off_their_line_not_ahead_of_them():
     assert target is not None
     assert target[1] == pytest.approx(2.99, abs=0.05)  # not south, ahead of them
     assert target[0] - 3.9 >= 1.5  # off their line
+
+
+def test_the_confirmation_wait_counts_as_reaction_delay():
+    """An obstacle counts only after confirm_scans scans in a row: at 10 Hz that is 0.2 s in which the
+    vehicle flies on, so the governor must allow less speed for the same free distance."""
+    sit = situation([track(3.0, 3.0)])
+    prompt, _ = decide(ReactionState(), sit, CFG, NORMAL, ROOM)
+    waiting, _ = decide(ReactionState(), replace(sit, confirm_delay_s=0.2), CFG, NORMAL, ROOM)
+    assert prompt.action is Reaction.SLOW and waiting.action in (Reaction.SLOW, Reaction.HOLD)
+    assert waiting.speed_m_s < prompt.speed_m_s - 0.05

@@ -164,13 +164,14 @@ def test_tls_with_the_brokers_ca_and_a_refusal_without_it(tmp_path):  # type: ig
             assert good.connected
         finally:
             good.close()
-        # the system CA store does not know this broker's CA: the handshake fails, nothing connects
+        # the system CA store does not know this broker's CA: the handshake fails, nothing connects, and
+        # the start says so in one line instead of retrying in the background for ever
         plain_ca = MqttBridge(replace(settings, ca_file=None), handler, MapBox(room()), period_s=0.1)
-        plain_ca.start(timeout_s=2)
-        try:
-            assert not plain_ca.connected
-        finally:
-            plain_ca.close()
+        with pytest.raises(MqttError) as refused:
+            plain_ca.start(timeout_s=2)
+        assert not plain_ca.connected
+        text = str(refused.value)
+        assert "\n" not in text and "certificate does not verify" in text and "mqtt.ca_file" in text, text
 
 
 def test_presses_take_the_command_gate_a_flood_is_rate_limited(broker, listener):  # type: ignore[no-untyped-def]
