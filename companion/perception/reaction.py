@@ -169,12 +169,19 @@ def _surface_m(tr: Track, x: np.ndarray, t: float, config: SensingConfig) -> flo
     return math.hypot(x[0] - p[0], x[1] - p[1]) - _radius(tr, config)
 
 
+APPROACH_EVIDENCE_M = 0.2  # a track not (yet) seen moving must have come this much closer since first seen
+
+
 def _approaching(tr: Track, x: np.ndarray, t: float, config: SensingConfig, reach_m: float) -> bool:
-    """A person coming at the vehicle. Only a track seen moving (PERSON) has a velocity worth believing: the
-    filtered velocity of one that never moved is its returns' jitter, and backing away from it is a phantom."""
-    if tr.kind is not ObstacleKind.PERSON:
-        return False
+    """A person coming at the vehicle. The filtered velocity of a track that was never seen moving may be its
+    returns' jitter (backing away from that is a phantom), and one seen moving takes a second to be called a
+    person, by when someone walking at the vehicle is 0.8 m nearer: a track not (yet) seen moving counts
+    as approaching when it has also come ``APPROACH_EVIDENCE_M`` closer since it was first seen."""
     p = np.asarray(tr.predicted_xy(t, config.coast_s))
+    if tr.kind is not ObstacleKind.PERSON:
+        o = np.asarray(tr.origin_xy_m if tr.origin_xy_m is not None else tr.position_xy_m)
+        if float(np.hypot(*(x[:2] - o)) - np.hypot(*(x[:2] - p))) < APPROACH_EVIDENCE_M:
+            return False
     rel = x[:2] - p
     dist = float(np.hypot(*rel))
     u = rel / dist if dist > 1e-6 else np.zeros(2)

@@ -82,6 +82,7 @@ class Track:
     static_since_s: float = 0.0  # since when it has not moved (first_seen_s if it never did)
     seen_streak: int = 1  # scans in a row (of those that could see it) it was associated in
     confirmed: bool = False  # seen in confirm_scans scans in a row, once
+    origin_xy_m: tuple[float, float] | None = None  # where it was first seen (None: at position_xy_m)
 
     @property
     def speed_m_s(self) -> float:
@@ -186,7 +187,8 @@ class Tracker:
     def _new(self, c: Cluster, t: float) -> Track:
         kind = ObstacleKind.PERSON_SIZED if c.width_m <= self.config.person_max_width_m else ObstacleKind.OBJECT
         track = Track(self._next_id, c.center_xy_m, (0.0, 0.0), c.radius_m, c.width_m, t, t, t, 1,
-                      kind=kind, static_since_s=t, confirmed=self.config.confirm_scans <= 1)
+                      kind=kind, static_since_s=t, confirmed=self.config.confirm_scans <= 1,
+                      origin_xy_m=c.center_xy_m)
         self._next_id += 1
         return track
 
