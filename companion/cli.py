@@ -10,6 +10,7 @@
   companion teach NAME [--z-m Z] [--replace] [--socket PATH]
   companion frame check [--landmark NAME] [--tolerance-m M] [--socket PATH]
   companion token [--config FILE] [--rotate]
+  companion campaign [--homes N] [--seed S] [--workers W] [--json FILE] [--report DIR] | replay SEED
 
 Exit status of ``fly``: 0 completed, 1 aborted by a failsafe (or the operator), 2 bad input or refused
 before arming (nothing armed). Every error is one line on stderr.
@@ -96,7 +97,8 @@ def _parser() -> argparse.ArgumentParser:
     rep = sub.add_parser("report", help="flight report of a log folder", add_help=False)
     rep.add_argument("rest", nargs=argparse.REMAINDER)
     for name, text in (("teach", "store where the drone is now as a place (daemon)"),
-                       ("frame", "frame check: is the map where the drone says it is (daemon)")):
+                       ("frame", "frame check: is the map where the drone says it is (daemon)"),
+                       ("campaign", "random missions in random homes against the SITL (docs/campaign.md)")):
         sub.add_parser(name, help=text, add_help=False).add_argument("rest", nargs=argparse.REMAINDER)
     tok = sub.add_parser("token", help="print the household token of the web page (docs/web.md)")
     tok.add_argument("--config", default=DEFAULT_CONFIG)
@@ -112,6 +114,10 @@ def main(argv: list[str] | None = None) -> int:
             print(f"companion {argv[0]}: the companion.{argv[0]} module is not installed", file=sys.stderr)
             return EXIT_BAD_INPUT
         return int(module.main(argv[1:]))
+    if argv and argv[0] == "campaign":
+        from companion.campaign.cli import main as campaign_main
+
+        return campaign_main(argv[1:])
     if argv and argv[0] in ("teach", "frame"):
         from companion.ground_cli import main as ground_main
 

@@ -14,6 +14,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -128,9 +129,10 @@ def _companion_record(exit_code: int | None, summary_path: Path) -> CompanionRec
 
 
 def run_mission(mission: Mission, instance: int, folder: Path, speedup: float = 1.0,
-                timeout_s: float = 300.0) -> MissionRecord:
+                timeout_s: float = 300.0, stop: threading.Event | None = None) -> MissionRecord:
     """Fly ``mission`` on SITL instance ``instance`` (its ports, above) in ``folder``; ``timeout_s`` is the
-    wall-clock limit of the companion's run. Returns the classified record."""
+    wall-clock limit of the companion's run; ``stop`` set ends it early (as a timeout). Returns the
+    classified record; raises RuntimeError when the SITL does not start."""
     started = time.monotonic()
     folder.mkdir(parents=True, exist_ok=True)
     map_path = folder / "home.yaml"
@@ -160,7 +162,7 @@ def run_mission(mission: Mission, instance: int, folder: Path, speedup: float = 
         _wait_ready(sitl, folder / "sitl.log")
         fly = _start(fly_cmd, folder / "companion.out", folder)
         deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
+        while time.monotonic() < deadline and not (stop is not None and stop.is_set()):
             exit_code = fly.poll()
             if exit_code is not None:
                 break
