@@ -2,7 +2,8 @@
 
 JSON: ``{missions: [{seed, home, outcome, reason, min_clearance_m, min_person_distance_m, duration_s, place,
 faults, person, wall_s, folder, replay}], summary: {...}}``; the markdown report holds the outcome table,
-failures by cause, the clearance histogram and, for every mission that did not complete, its replay command.
+failures by cause, the clearance histogram, every mission with its replay command, and a list of the replay
+commands of every mission that did not complete.
 """
 
 from __future__ import annotations
@@ -96,11 +97,12 @@ def write_report(folder: Path, records: Sequence[MissionRecord], info: CampaignI
     lines += ["", "## Clearance", "", "![least clearance per mission](clearance.png)", "",
               "## Missions", "",
               "| seed | home | place | faults | person | outcome | reason | min clearance m | min person m "
-              "| duration s |", "|---:|---|---|---|---|---|---|---:|---:|---:|"]
+              "| duration s | replay |", "|---:|---|---|---|---|---|---|---:|---:|---:|---|"]
     for r in sorted(records, key=lambda r: r.seed):
         lines.append(f"| {r.seed} | {r.home} | {r.place} | {' '.join(r.faults) or '-'} | "
                      f"{'yes' if r.person else 'no'} | {r.outcome} | {r.reason.replace('|', '/')} | "
-                     f"{_cell(r.min_clearance_m)} | {_cell(r.min_person_distance_m)} | {r.duration_s:.1f} |")
+                     f"{_cell(r.min_clearance_m)} | {_cell(r.min_person_distance_m)} | {r.duration_s:.1f} | "
+                     f"`{r.replay}` |")
     lines += ["", "## Replay", ""]
     failed = [r for r in records if r.outcome != "completed"]
     if failed:
