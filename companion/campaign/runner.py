@@ -57,6 +57,7 @@ class MissionRecord:
     wall_s: float
     folder: str
     replay: str
+    attempts: int = 1  # 2: its first worker was killed (Ray) and it was flown again
 
     def to_json(self) -> dict[str, Any]:
         d = dict(self.__dict__)
@@ -108,6 +109,39 @@ def _kill(proc: subprocess.Popen[bytes] | None, timeout_s: float = 5.0) -> None:
             continue
 
 
+def _alive_groups(pid_file: Path) -> list[int]:
+    """Process groups an earlier attempt of this mission left running (its worker was killed): the ids in
+    ``pid_file`` whose process still runs one of our two commands on this folder."""
+    try:
+        pids = [int(w) for w in pid_file.read_text().split()]
+    except (OSError, ValueError):
+        return []
+    alive = []
+    for pid in pids:
+        try:
+            cmdline = Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+        except OSError:
+            continue
+        if str(pid_file.parent) in cmdline and ("sitl_sim" in cmdline or "companion" in cmdline):
+            alive.append(pid)
+    return alive
+
+
+def kill_leftovers(folder: Path) -> int:
+    """Kill the process groups (SITL, companion) an earlier, killed attempt left in ``folder``; how many."""
+    groups = _alive_groups(folder / "pids.txt")
+    for pid in groups:
+        for sig in (signal.SIGTERM, signal.SIGKILL):
+            try:
+                os.killpg(pid, sig)
+            except (ProcessLookupError, PermissionError):
+                break
+            deadline = time.monotonic() + 3.0
+            while time.monotonic() < deadline and Path(f"/proc/{pid}").exists():
+                time.sleep(0.05)
+    return len(groups)
+
+
 def _wait_ready(proc: subprocess.Popen[bytes], log_path: Path) -> None:
     deadline = time.monotonic() + SITL_READY_S
     while time.monotonic() < deadline:
@@ -135,6 +169,7 @@ def run_mission(mission: Mission, instance: int, folder: Path, speedup: float = 
     classified record; raises RuntimeError when the SITL does not start."""
     started = time.monotonic()
     folder.mkdir(parents=True, exist_ok=True)
+    kill_leftovers(folder)
     map_path = folder / "home.yaml"
     map_path.write_text(mission.home.yaml_text)
     config_path = folder / "companion.yaml"
@@ -159,8 +194,10 @@ def run_mission(mission: Mission, instance: int, folder: Path, speedup: float = 
     exit_code: int | None = None
     try:
         sitl = _start(sitl_cmd, folder / "sitl.log", folder)
+        (folder / "pids.txt").write_text(f"{sitl.pid}\n")
         _wait_ready(sitl, folder / "sitl.log")
         fly = _start(fly_cmd, folder / "companion.out", folder)
+        (folder / "pids.txt").write_text(f"{sitl.pid}\n{fly.pid}\n")
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline and not (stop is not None and stop.is_set()):
             exit_code = fly.poll()

@@ -18,10 +18,11 @@ The arithmetic that keeps one test's streams out of another test's sockets (N, M
   apart may run at once. In use: the SITL suite 0..19 (the energy test also 60), the companion suite
   25..29, the simulated-time test 30, the operator suite 71..79, the MQTT suite 85..89, the sensor tests
   90..92, the teach / frame-check tests 101..105, the web suite 106..109, bench/web_jitter.py 110 and the
-  campaign tests 160..167 (tests/campaign). Their mirrors (N-40 and N+40: 40..59, 20, 100, 65..70, 31..39,
-  111..119, 45..49, 125..129, 50..52, 130..132, 61..65, 141..150, 120..127, 200..207) must stay unused: pick
-  new ranges outside both lists. ``companion campaign`` itself flies on 300 and up by default. A daemon's web page (TCP) listens
-  on 28000+N, outside every range above and below the ephemeral ports.
+  campaign tests 160..167 (tests/campaign: 160..162 the local pool, 163..164 Ray). Their mirrors (N-40 and
+  N+40: 40..59, 20, 100, 65..70, 31..39, 111..119, 45..49, 125..129, 50..52, 130..132, 61..65, 141..150,
+  120..127, 200..207) must stay unused: pick new ranges outside both lists. ``companion campaign`` itself
+  flies on 300 and up by default. A daemon's web page (TCP) listens on 28000+N, outside every range above
+  and below the ephemeral ports.
 - the ground-station stream 24550+N is inside no other range (24550 > 19569) and below Linux's ephemeral
   ports (32768..60999), so only instance N's own ground station receives it.
 - 14550, PX4's shared ground-station port, is instance 10's API port: no test uses instance 10, and a test
