@@ -3,7 +3,7 @@
 ::
 
   companion campaign [--homes N] [--seed S] [--workers W] [--base-instance N] [--speedup S]
-                     [--mission-timeout S] [--out DIR] [--json FILE] [--report DIR]
+                     [--mission-timeout S] [--out DIR] [--json FILE] [--report DIR] [--ray ADDRESS]
   companion campaign replay SEED [--instance N] [--speedup S] [--mission-timeout S] [--out DIR] [--json FILE]
 
 Exit status: 0 when no mission was unsafe, 1 when one was, 2 for bad input (one line on stderr).
@@ -23,6 +23,7 @@ from typing import NoReturn
 
 from .draw import mission_seed
 from .pool import PoolError, check_instances, fly_one, run_pool
+from .ray_pool import RayMissingError
 from .report import CampaignInfo, write_json, write_report
 from .runner import MissionRecord
 
@@ -80,6 +81,8 @@ def _campaign_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=_positive_int, default=1, help="SITL instances flying at once")
     p.add_argument("--base-instance", type=_int, default=300, metavar="N", help="first SITL instance")
     p.add_argument("--report", metavar="DIR", help="write report.md and clearance.png here")
+    p.add_argument("--ray", metavar="ADDRESS", help="run the missions as tasks of the Ray cluster at ADDRESS "
+                   "('local': start one here); needs the ray extra")
     _common(p)
     return p
 
@@ -128,9 +131,16 @@ def _line(record: MissionRecord, done: int, total: int) -> str:
 def main(argv: list[str]) -> int:
     try:
         if argv and argv[0] == "replay":
-            return _replay(_replay_parser().parse_args(argv[1:]))
-        return _campaign(_campaign_parser().parse_args(argv))
-    except (UsageError, PoolError) as exc:
+            args = _replay_parser().parse_args(argv[1:])
+        else:
+            args = _campaign_parser().parse_args(argv)
+    except SystemExit as exc:  # argparse: --help (0) or one line of bad input (2)
+        return int(exc.code or 0)
+    try:
+        if argv and argv[0] == "replay":
+            return _replay(args)
+        return _campaign(args)
+    except (UsageError, PoolError, RayMissingError) as exc:
         print(f"companion campaign: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
@@ -151,9 +161,16 @@ def _campaign(args: argparse.Namespace) -> int:
     started = time.monotonic()
     stop = threading.Event()
     records: list[MissionRecord] = []
+    if args.ray is not None:
+        from .ray_pool import run_ray
+
+        stream = run_ray(seeds, out, args.ray, args.workers, args.base_instance, args.speedup,
+                         float(args.mission_timeout))
+    else:
+        stream = run_pool(seeds, out, args.workers, args.base_instance, args.speedup, float(args.mission_timeout),
+                          stop)
     try:
-        for record in run_pool(seeds, out, args.workers, args.base_instance, args.speedup,
-                               float(args.mission_timeout), stop):
+        for record in stream:
             records.append(record)
             print(_line(record, len(records), len(seeds)), flush=True)
     finally:

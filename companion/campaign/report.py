@@ -1,7 +1,7 @@
 """A campaign's results: ``--json FILE`` and ``--report DIR`` (report.md, clearance.png).
 
 JSON: ``{missions: [{seed, home, outcome, reason, min_clearance_m, min_person_distance_m, duration_s, place,
-faults, person, wall_s, folder, replay}], summary: {...}}``; the markdown report holds the outcome table,
+faults, person, wall_s, folder, replay, attempts}], summary: {...}}``; the markdown report holds the outcome table,
 failures by cause, the clearance histogram, every mission with its replay command, and a list of the replay
 commands of every mission that did not complete.
 """
