@@ -129,7 +129,7 @@ def _layout(rng: np.random.Generator, size: tuple[float, float, float]
             Cell("south-east", a, 0.0, sx, b), Cell("north-east", a, b, sx, sy)], walls, doors
 
 
-def _piece(rng: np.random.Generator, cell: Cell, size_z: float, name: str, placed: list[tuple[float, ...]],
+def _piece(rng: np.random.Generator, cell: Cell, size_z: float, placed: list[tuple[float, ...]],
            doors: list[tuple[float, float]]) -> dict[str, Any] | None:
     """One piece of furniture drawn from the catalogue, inside ``cell`` and clear of doors and the pieces
     already ``placed`` (footprint boxes x0, y0, x1, y1); None when 20 tries find no spot."""
@@ -195,7 +195,7 @@ def _draw_once(rng: np.random.Generator) -> tuple[dict[str, Any], list[Cell]] | 
     counts: dict[str, int] = {}
     for cell in cells:
         for _ in range(int(rng.integers(FURNITURE_PER_ROOM[0], FURNITURE_PER_ROOM[1] + 1))):
-            piece = _piece(rng, cell, size[2], "", placed, doors)
+            piece = _piece(rng, cell, size[2], placed, doors)
             if piece is None:
                 continue
             counts[piece["name"]] = counts.get(piece["name"], 0) + 1
