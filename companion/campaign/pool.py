@@ -2,9 +2,10 @@
 
 Worker k owns instance ``base_instance + k`` (its ports: :mod:`.runner`) for the whole campaign, so two
 missions never share a port. An instance's API stream (to 14540+N) would reach another instance's API bind
-(14580+M) if M = N - 40, so at most 40 workers run at once. A mission whose SITL does not start is tried
-once more; if it fails again it is reported ``unsafe`` with the reason ``not flown: ...`` (it needs a look).
-Threads, not processes: each mission's work is in its own ``sitl-sim`` and ``companion`` processes.
+(14580+M) if M = N - 40, so at most 40 workers run at once. A mission whose SITL does not start (or whose
+files or ports are refused) is tried once more; if it fails again it is reported ``unsafe`` with the
+reason ``not flown: ...`` (it needs a look). Threads, not processes: each mission's work is in its own
+``sitl-sim`` and ``companion`` processes.
 """
 
 from __future__ import annotations
@@ -45,7 +46,7 @@ def fly_one(seed: int, instance: int, out_dir: Path, speedup: float, timeout_s: 
     for _attempt in range(2):
         try:
             return run_mission(mission, instance, folder, speedup, timeout_s, stop)
-        except RuntimeError as exc:
+        except (RuntimeError, OSError) as exc:  # the SITL did not start, or a port or file was refused
             error = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
     return MissionRecord(seed, mission.home.room_map.name, "unsafe", f"not flown: {error}", None, None, 0.0,
                          mission.place, mission.faults, mission.person is not None, 0.0, str(folder),
