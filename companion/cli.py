@@ -342,14 +342,6 @@ def _warm_up_planner(session: _Session) -> None:
         session.events.emit("plan", f"planner ready (compiled kernels loaded in {took:.2f} s)")
 
 
-def _asked_by(recent: list[dict[str, Any]], place: str) -> str | None:
-    """The source of the accepted goto that started this mission (the command gate's record), if any."""
-    for r in reversed(recent):
-        if r.get("kind") == "command" and r.get("cmd") == "goto" and r.get("ok") and r.get("source"):
-            return str(r["source"]) if r.get("message", "").endswith(f"goto {place}: accepted") else None
-    return None
-
-
 def _run(args: argparse.Namespace) -> int:
     cfg = _configure(args)
     map_path = args.map or cfg.mission.map
@@ -371,10 +363,10 @@ def _run(args: argparse.Namespace) -> int:
         sdnotify.ready()
         while not session.stop.is_set():
             watchdog.kick()
-            place = executor.next_goto(0.5)
-            if place is None:
+            goto = executor.next_goto(0.5)
+            if goto is None:
                 continue
-            asked = _asked_by(session.events.recent, place)  # logged while idle: before this flight's log opened
+            place, asked = goto.place, goto.source  # the gate's record went to the idle log, before this one
             log_dir = session.start_flight_logs(place)
             if asked is not None:
                 session.events.emit("command", f"mission asked by {asked}: goto {place}", source=asked, cmd="goto")

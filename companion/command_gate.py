@@ -22,6 +22,7 @@ from __future__ import annotations
 import enum
 import threading
 from collections.abc import Collection
+from dataclasses import replace
 from typing import Any, Protocol
 
 from companion.clock import Clock
@@ -137,7 +138,8 @@ class GatedHandler:
         label = f"{name.value} {cmd.place[:MAX_PLACE_CHARS]}" if isinstance(cmd, Goto) else name.value
         checked = self._check(cmd, name)
         if checked is None:
-            reply = self.inner.submit(cmd)
+            # a goto carries its source: the daemon names the asker in the flight log it opens for it
+            reply = self.inner.submit(replace(cmd, source=self.source) if isinstance(cmd, Goto) else cmd)
             verdict = Verdict.ACCEPTED if reply.ok else Verdict.REFUSED
         else:
             reply, verdict = checked

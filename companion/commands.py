@@ -48,6 +48,7 @@ class Goto:
     """``{"cmd": "goto", "place": "armchair"}``: fly there (idle) or retarget (outbound)."""
 
     place: str  # a place name of the map, or "X,Y,Z" in room metres
+    source: str | None = field(default=None, compare=False)  # who asked (set by the command gate), for the log
 
 
 @dataclass(frozen=True)

@@ -179,13 +179,13 @@ class Executor:
         f = self.flight
         return None if f is None or f.alignment is None else (f.alignment, f.started_s)
 
-    def next_goto(self, timeout_s: float) -> str | None:
+    def next_goto(self, timeout_s: float) -> Goto | None:
         """Daemon idle loop: wait for a ``goto`` (other commands are meaningless while idle)."""
         try:
             cmd = self._commands.get(timeout=timeout_s)
         except queue.Empty:
             return None
-        return cmd.place if isinstance(cmd, Goto) else None
+        return cmd if isinstance(cmd, Goto) else None
 
     def status(self) -> MissionStatus:
         """The MissionStatus now (never counts as mission progress for the watchdog)."""

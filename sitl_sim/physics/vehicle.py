@@ -102,6 +102,7 @@ class QuadrotorVehicle:
         self._avionics_w = p.avionics_power_w
         self._ir_max = p.motor.resistance_ohm * p.motor.max_current_a
         self.rest_fast_path = True  # skip integrating a vehicle at rest (see _at_rest); tests compare both
+        self._rest_verified = False  # the last full step ended disarmed, resting, touching nothing
 
     # -- VehicleModel ---------------------------------------------------------------------------------
     @property
@@ -292,6 +293,7 @@ class QuadrotorVehicle:
         if nb:  # settle a partial battery period now
             set_vbatt(battery_step(energy_j / (nb * h), nb * h))
         self._acc = ((s[3] - vx0) / h, (s[4] - vy0) / h, (s[5] - vz0) / h)
+        self._rest_verified = not armed and self._resting and not world.in_contact
         self._power_w = power
         self._applied = applied
         self._step_count = count
@@ -299,12 +301,14 @@ class QuadrotorVehicle:
         self._s = s
 
     def _at_rest(self, wind: tuple[float, ...]) -> bool:
-        """Disarmed, resting, rotors stopped, no motion, no wind, touching no wall: a fixed point of the
+        """Disarmed, resting, rotors stopped, no motion, no wind, and the last full step found it touching
+        nothing (so a contact present from the start is still reported once): a fixed point of the
         integration (the floor contact returns every step to where it began), so nothing but the battery's
         avionics draw and the clock changes. Saves the 1 kHz integration while the vehicle waits on the
         ground (most of a test's life before arming and after landing)."""
         s = self._s
-        return (self.rest_fast_path and not self._armed and self._resting and not self.world.in_contact
+        return (self.rest_fast_path and self._rest_verified and not self._armed and self._resting
+                and not self.world.in_contact
                 and wind[0] == 0.0 and wind[1] == 0.0 and wind[2] == 0.0
                 and s[3] == 0.0 and s[4] == 0.0 and s[5] == 0.0 and s[10] == 0.0 and s[11] == 0.0
                 and s[12] == 0.0 and s[13] == 0.0 and s[14] == 0.0 and s[15] == 0.0 and s[16] == 0.0)

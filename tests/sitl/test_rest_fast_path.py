@@ -39,4 +39,7 @@ def test_wind_or_arming_leaves_the_fast_path():
     armed = rested(True)
     armed.arm()
     assert not armed._at_rest((0.0, 0.0, 0.0))
-    assert rested(True)._at_rest((0.0, 0.0, 0.0))
+    fresh = rested(True)
+    assert not fresh._at_rest((0.0, 0.0, 0.0))  # not before one full step has looked for contacts
+    fresh.step(0.01)
+    assert fresh._at_rest((0.0, 0.0, 0.0))
