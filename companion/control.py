@@ -36,6 +36,7 @@ from companion.commands import (
 )
 from companion.status import MissionStatus
 
+UNIX_PATH_MAX_BYTES = 107  # sun_path holds 108 bytes with the terminating NUL (Linux)
 log = logging.getLogger(__name__)
 
 MAX_LINE_BYTES = 1 << 20
@@ -114,6 +115,10 @@ class ControlServer:
                 os.unlink(self.path)  # stale socket of a dead daemon
             finally:
                 probe.close()
+        size = len(os.fsencode(self.path))
+        if size > UNIX_PATH_MAX_BYTES:
+            raise ControlError(f"{self.path}: the control socket's path is {size} bytes, a Unix socket's may have "
+                               f"{UNIX_PATH_MAX_BYTES}: set control.socket to a shorter path")
         sock = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
         try:
             sock.bind(self.path)
@@ -121,7 +126,7 @@ class ControlServer:
             sock.listen(8)
         except OSError as exc:
             sock.close()
-            raise ControlError(f"{self.path}: cannot serve the control socket: {exc.strerror}") from None
+            raise ControlError(f"{self.path}: cannot serve the control socket: {exc.strerror or exc}") from None
         sock.settimeout(0.2)
         self._sock = sock
         self._thread = threading.Thread(target=self._accept, name="control-accept", daemon=True)

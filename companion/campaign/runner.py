@@ -14,6 +14,7 @@ import os
 import signal
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from dataclasses import dataclass
@@ -69,10 +70,18 @@ def replay_command(seed: int, speedup: float) -> str:
     return f"companion campaign replay {seed} --speedup {speedup:g}"
 
 
+def control_socket(instance: int) -> Path:
+    """The companion's control socket for a worker's instance: short, in the temp folder (a Unix socket's
+    path has at most 107 bytes; mission folders under a report folder are often longer)."""
+    folder = Path(tempfile.gettempdir()) / f"companion-campaign-{os.getuid()}"
+    folder.mkdir(mode=0o700, exist_ok=True)
+    return folder / f"{instance}.sock"
+
+
 def _config(mission: Mission, instance: int, folder: Path) -> dict[str, Any]:
     cfg: dict[str, Any] = {
         "link": {"connect": f"udpin:127.0.0.1:{api_port(instance)}", "connect_timeout_s": 30},
-        "control": {"socket": str(folder / "control.sock")},
+        "control": {"socket": str(control_socket(instance))},
         "logs": {"dir": str(folder / "logs")},
         "mission": {"hover_s": 2.0},
         "web": {"listen": None},

@@ -285,7 +285,10 @@ class MqttBridge:
         for seen in happenings:
             if isinstance(seen, values.Ended):  # a summary comes after the landing: landed_away first
                 self._notify(values.step(self._watch, status, dock_m))
+                # the result is on the broker before the event that announces it: an automation woken by
+                # "aborted" reads the new Last result, not the one before
                 self._set_value(Value.LAST_RESULT, values.last_result(seen))
+                self._flush()
             self._notify(values.step(self._watch, seen, dock_m))
         self._notify(values.step(self._watch, status, dock_m))
         for which, text in values.sensor_values(status, room_map.places, self._describe).items():

@@ -96,3 +96,14 @@ def test_stale_socket_is_replaced_but_a_live_one_is_not(tmp_path):  # type: igno
     finally:
         first.close()
     assert not path.exists()
+
+
+def test_a_socket_path_too_long_for_a_unix_socket_is_one_clear_line(tmp_path):  # type: ignore[no-untyped-def]
+    deep = tmp_path / ("d" * 60) / ("e" * 60)
+    deep.mkdir(parents=True)
+    path = deep / "control.sock"
+    with pytest.raises(ControlError) as err:
+        ControlServer(path, Handler()).start()
+    text = str(err.value)
+    assert "\n" not in text and "bytes, a Unix socket's may have 107" in text and "control.socket" in text, text
+    assert not path.exists()
