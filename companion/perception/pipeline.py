@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import logging
 import math
+from collections import deque
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -76,7 +77,7 @@ class Perception:
         self.height_above_ground_m: float | None = None
         self.below_unexplained: bool = False  # the down range hits something the map does not have
         self.dropped_scans = 0
-        self._scan_intervals: list[float] = []  # the last arrival intervals of usable scans (s)
+        self._scan_intervals: deque[float] = deque(maxlen=SCAN_INTERVALS)  # last arrival intervals (s)
         self._north_room_rad = alignment.ned_yaw_to_room(0.0)
 
     # ---- input
@@ -138,7 +139,7 @@ class Perception:
                                   self.config.min_cluster_points)
         tracks = tuple(self.tracker.update(clusters, placed))
         if self.last_scan_s is not None and now_s > self.last_scan_s:
-            self._scan_intervals = (self._scan_intervals + [now_s - self.last_scan_s])[-SCAN_INTERVALS:]
+            self._scan_intervals.append(now_s - self.last_scan_s)
         self.last_scan_s = now_s
         self.last = ScanResult(placed.time_s, placed.points_m[mask], unexplained, tracks, placed)
         return self.last
