@@ -54,12 +54,15 @@ class AutopilotClockConfig:
     jump_tolerance_s: float = 1.0  # an observation this far from the running value re-anchors the clock
     max_slew: float = 0.1  # small differences are absorbed at most this fraction faster / slower
     hold_s: float = 0.5  # wall seconds without observations before the clock is free-running
+    max_lead_s: float = 0.3  # while observations flow, the clock runs at most this far beyond the last one
+    sample_wall_s: float = 0.02  # observations closer (wall) to the last one kept are not kept for the rate
     slice_wall_s: float = 0.02  # sleep_until re-reads the clock at least this often (wall)
     min_rate: float = 0.05  # a measured rate is kept within [min_rate, max_rate]
     max_rate: float = 200.0
 
     def __post_init__(self) -> None:
-        for name in ("rate_window_s", "rate_pair_s", "jump_tolerance_s", "hold_s", "slice_wall_s", "min_rate"):
+        for name in ("rate_window_s", "rate_pair_s", "jump_tolerance_s", "hold_s", "slice_wall_s", "min_rate",
+                     "max_lead_s", "sample_wall_s"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"clock.{name}: must be > 0 (got {getattr(self, name)})")
         if not 0 <= self.max_slew < 1:
@@ -85,6 +88,8 @@ class AutopilotClock:
         self._offset_s = 0.0  # own time = autopilot time + offset (changes only at a jump)
         self._samples: deque[tuple[float, float]] = deque()  # (wall, autopilot) since the last jump
         self._last_wall_s: float | None = None
+        self._cap_s = 0.0  # the last observation (own time line) + max_lead_s
+        self._floor_s = 0.0  # the latest value read: the clock never reads less
         self.jumps = 0
         self.observations = 0
 
@@ -92,7 +97,7 @@ class AutopilotClock:
 
     def now(self) -> float:
         with self._cond:
-            return self._running(self._wall())
+            return self._value(self._wall())
 
     @property
     def rate(self) -> float:
@@ -109,6 +114,21 @@ class AutopilotClock:
     def _running(self, wall_s: float) -> float:
         return self._anchor_s + self._slewed_rate * max(wall_s - self._anchor_wall_s, 0.0)
 
+    def _value(self, wall_s: float) -> float:
+        """The clock at ``wall_s``: the running value, held within ``max_lead_s`` of the last observation
+        while they flow (an autopilot slowed by a loaded machine is never overtaken by more than that),
+        free-running at the measured rate from where it was held once ``hold_s`` passed without one, and
+        never less than any value already read."""
+        if self._last_wall_s is None:
+            value = self._running(wall_s)
+        else:
+            hold_end_wall_s = self._last_wall_s + self.config.hold_s
+            value = min(self._running(min(wall_s, hold_end_wall_s)), self._cap_s)
+            if wall_s > hold_end_wall_s:
+                value += self._rate * (wall_s - hold_end_wall_s)
+        self._floor_s = max(self._floor_s, value)
+        return self._floor_s
+
     # -- feeding ---------------------------------------------------------------------------------------
 
     def observe(self, autopilot_s: float, wall_s: float | None = None) -> None:
@@ -116,7 +136,7 @@ class AutopilotClock:
         wall_s = self._wall() if wall_s is None else wall_s
         cfg = self.config
         with self._cond:
-            current = self._running(wall_s)
+            current = self._value(wall_s)
             target = autopilot_s + self._offset_s
             gap_wall = None if self._last_wall_s is None else wall_s - self._last_wall_s
             if self.observations == 0:
@@ -131,15 +151,19 @@ class AutopilotClock:
                 self._samples.clear()  # never measure a rate across a silence
             self.observations += 1
             self._last_wall_s = wall_s
-            self._samples.append((wall_s, target))
-            while len(self._samples) > 2 and wall_s - self._samples[0][0] > cfg.rate_window_s:
-                self._samples.popleft()
-            measured = _median_rate(self._samples, cfg.rate_pair_s)
-            first_wall, first_s = self._samples[0]
-            if measured is None and wall_s - first_wall >= 0.05:  # too few yet for pairs: end to end
-                measured = (target - first_s) / (wall_s - first_wall)
-            if measured is not None:
-                self._rate = min(max(measured, cfg.min_rate), cfg.max_rate)
+            self._cap_s = target + cfg.max_lead_s
+            # the rate from observations at least sample_wall_s apart: a 10x autopilot's hundreds per
+            # second would make the median cost a core and say nothing more
+            if not self._samples or wall_s - self._samples[-1][0] >= cfg.sample_wall_s - 1e-6:
+                self._samples.append((wall_s, target))
+                while len(self._samples) > 2 and wall_s - self._samples[0][0] > cfg.rate_window_s:
+                    self._samples.popleft()
+                measured = _median_rate(self._samples, cfg.rate_pair_s)
+                first_wall, first_s = self._samples[0]
+                if measured is None and wall_s - first_wall >= 0.05:  # too few yet for pairs: end to end
+                    measured = (target - first_s) / (wall_s - first_wall)
+                if measured is not None:
+                    self._rate = min(max(measured, cfg.min_rate), cfg.max_rate)
             # slew toward the autopilot's value: re-anchor here, with a rate that closes the difference
             # over the next second of autopilot time, bounded by max_slew
             error = target - current
@@ -172,7 +196,7 @@ class AutopilotClock:
             if stop is not None and stop.is_set():
                 return False
             with self._cond:
-                now = self._running(self._wall())
+                now = self._value(self._wall())
                 if now >= deadline_s:
                     return True
                 wait_wall = min((deadline_s - now) / max(self._slewed_rate, self.config.min_rate), slice_s)

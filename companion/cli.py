@@ -180,7 +180,9 @@ class _Session:
         self.executor: Executor | None = None
         self.server: ControlServer | None = None
         self.sensor_link: MavLink | None = None
-        self.limiter = TokenBucket(self.clock)  # commands per source: control socket, web page (command_gate)
+        # commands per source (control socket, web page, MQTT: command_gate), on the wall clock whatever the
+        # flight's clock: the people and programs that send them live in real time, also beside a fast SITL
+        self.limiter = TokenBucket(MonotonicClock())
         self.web: Any = None  # companion.web.server.WebServer while `run` serves the page
         self.mqtt: MqttBridge | None = None
 

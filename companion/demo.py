@@ -8,6 +8,8 @@ stop (it lands the vehicle), a second one or a deadline kills it; the SITL runs 
 is always killed at the end.
 
 ``--short`` (for tests and quick looks): a lighter planner budget, a short hover and a nearby target.
+``--speedup S``: the SITL runs S times faster than real time and the companion on its clock (``--clock
+autopilot``), so the same mission flies in 1/S of the wall time (the console shows simulated time).
 """
 
 from __future__ import annotations
@@ -219,12 +221,13 @@ def run(args: argparse.Namespace) -> int:
             logs_root = Path(args.logs).resolve() if args.logs else ROOT / "logs"
             logs_root.mkdir(parents=True, exist_ok=True)
             sitl_log = logs_root / f"sitl-instance-{instance}.log"  # kept: it explains a failed start
-            sitl = start_sitl(map_path, instance, sitl_log)
+            fast = args.speedup != 1.0
+            sitl = start_sitl(map_path, instance, sitl_log, extra=("--speedup", f"{args.speedup:g}") if fast else ())
             children.append(sitl)
             summary_path = work / "summary.json"
             cmd = [sys.executable, "-m", "companion", "fly", "--config", str(cfg), "--map", str(map_path),
                    "--to", place, "--connect", f"udpin:127.0.0.1:{14540 + instance}",
-                   "--summary", str(summary_path)]
+                   "--summary", str(summary_path), "--clock", "autopilot" if fast else "wall"]
             if console:
                 cmd.append("--console")
             say(f"demo: flying dock -> {place} -> dock" + (" (console: q detaches it)" if console else ""))
@@ -267,6 +270,17 @@ def _finish(code: int, summary_path: Path, sitl_log: Path, interrupted: bool) ->
     return code
 
 
+def _speedup(text: str) -> float:
+    """argparse type of ``--speedup``: a positive number, as the SITL takes it."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not value > 0.0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a positive number: {text!r}")
+    return value
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m companion.demo", description=__doc__.split("\n\n")[0])
     parser.add_argument("--short", action="store_true",
@@ -278,6 +292,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--logs", default=None, help="flight log folder (default: logs.dir of the config)")
     parser.add_argument("--no-console", action="store_true", help="no live console even on a terminal")
     parser.add_argument("--timeout", type=float, default=600.0, help="give up on the flight after S s")
+    parser.add_argument("--speedup", type=_speedup, default=1.0, metavar="S",
+                        help="run the SITL S times faster than real time, the companion on its clock "
+                             "(default 1: real time)")
     args = parser.parse_args(argv)
     try:
         return run(args)

@@ -7,6 +7,7 @@ source is done and the vehicle is at the goal.
 from __future__ import annotations
 
 import threading
+import time
 
 import numpy as np
 
@@ -176,8 +177,9 @@ def try_plan_from_here(f: Flight, goal: Vec3, reason: fs.Reason, detail: str, *,
     while True:
         start = escape_to_free(f, f.position())
         t0 = f.now()
+        compute_s: list[tuple[float, float]] = []
         try:
-            plan, moved = run_planner(f, room_map or parts.maps.room_map, start, goal)
+            plan, moved = run_planner(f, room_map or parts.maps.room_map, start, goal, compute_s)
         except PlanningError as exc:
             failure: PlanningError | None = exc
             plan, moved = None, False
@@ -196,20 +198,29 @@ def try_plan_from_here(f: Flight, goal: Vec3, reason: fs.Reason, detail: str, *,
     f.recorder.replanned(elapsed)
     f.plan_versions[id(plan)] = parts.maps.version
     f.emit("plan", f"replanned from {tuple(round(c, 2) for c in start)} in {elapsed:.2f} s: {plan.length_m:.2f} m",
-           replan_s=elapsed, reason=reason.value, length_m=plan.length_m)
+           replan_s=elapsed, compute_wall_s=compute_s[-1][0], compute_cpu_s=compute_s[-1][1], reason=reason.value,
+           length_m=plan.length_m)
     f.write_plan("replan", plan)
     f.set_failsafe(FailsafeStatus())
     return plan
 
 
-def run_planner(f: Flight, room_map: RoomMap, start: Vec3, goal: Vec3) -> tuple[Plan | None, bool]:
+def run_planner(f: Flight, room_map: RoomMap, start: Vec3, goal: Vec3,
+                compute_s: list[tuple[float, float]] | None = None) -> tuple[Plan | None, bool]:
     """Plan from ``start``; with sensing on, in a worker thread while the mission thread keeps ticking and
     backs away from a person who comes at the vehicle (then the plan is stale: ``moved`` is True and the
-    plan None). Raises PlanningError."""
+    plan None). Raises PlanningError. The planner's own compute, (wall seconds, CPU seconds of the thread
+    that ran it), is appended to ``compute_s``: the 1 s replanning target is a fact of the computer,
+    whatever clock the flight runs on."""
     parts = f.parts
 
     def call() -> Plan:
-        return parts.planner(room_map, start, goal, parts.cfg.planner, parts.maps.profile, replan=True)
+        wall0, cpu0 = time.perf_counter(), time.thread_time()
+        try:
+            return parts.planner(room_map, start, goal, parts.cfg.planner, parts.maps.profile, replan=True)
+        finally:
+            if compute_s is not None:
+                compute_s.append((time.perf_counter() - wall0, time.thread_time() - cpu0))
 
     if parts.sensing is None:
         return call(), False

@@ -68,8 +68,8 @@ def flight_factory(tmp_path: Path, sitl_instance: int):  # type: ignore[no-untyp
 
     made: list[Flight] = []
 
-    def make(map_path, *sitl_args, config=None, clock="wall"):  # type: ignore[no-untyped-def]
-        f = Flight(tmp_path, sitl_instance, map_path, *sitl_args, config=config, clock=clock)
+    def make(map_path, *sitl_args, config=None, clock="autopilot", speedup=None):  # type: ignore[no-untyped-def]
+        f = Flight(tmp_path, sitl_instance, map_path, *sitl_args, config=config, clock=clock, speedup=speedup)
         made.append(f)
         return f
 

@@ -6,8 +6,11 @@ companion, records what the vehicle really did (LOCAL_POSITION_NED, which sitl_s
 origin with yaw 0), and can act as the pilot's ground station (mode changes). Every process is stopped in
 ``close()`` (fixtures call it even when a test fails).
 
-Clock decision: the companion runs on its own monotonic clock, so the SITL runs at speedup 1 in these
-tests (a faster SITL would see a slower trajectory, harmless, but saves no wall time); missions are short.
+Clock decision: by default the companion runs on the SITL's clock (``--clock autopilot``: its rates,
+deadlines and failsafe timers in simulated time) and the SITL runs ``SPEEDUP`` times faster than real time,
+so a flight takes a fraction of its simulated duration. A test of a wall-clock fact (the streamer's jitter,
+the watchdog) asks for ``clock="wall"``, which always runs the SITL in real time. Timeouts in this harness
+are wall-clock bounds on how long a test may take, never the thing checked.
 """
 
 from __future__ import annotations
@@ -32,6 +35,7 @@ from mission.safety import NORMAL
 from tests.helpers.sitl import REPO_ROOT, SitlHandle, private_gcs_port, start_sitl
 
 # QGroundControl's PX4 mode names -> pymavlink's px4_map keys ((base_mode, main mode, sub mode) there)
+SPEEDUP = 10.0  # the SITL's --speedup under ``clock="autopilot"`` unless a test asks otherwise
 PX4_MODES = {"POSCTL": "POSCTL", "AUTO.LOITER": "LOITER", "AUTO.LAND": "LAND", "OFFBOARD": "OFFBOARD"}
 
 
@@ -155,9 +159,18 @@ class Flight:
     """One SITL + one watcher + one ``companion`` process, cleaned up by :meth:`close`."""
 
     def __init__(self, tmp_path: Path, instance: int, map_path: str | Path, *sitl_args: str,
-                 config: dict[str, Any] | None = None, clock: str = "wall"):
+                 config: dict[str, Any] | None = None, clock: str = "autopilot", speedup: float | None = None):
         self.tmp = Path(tmp_path)
         self.clock = clock  # companion --clock: "autopilot" times the companion on the SITL's time_boot_ms
+        if clock == "wall" and speedup not in (None, 1.0):
+            raise ValueError("a companion on the wall clock needs a SITL in real time (speedup 1)")
+        if "--speedup" in sitl_args and speedup is not None:
+            raise ValueError("give the speed-up once: speedup= or --speedup")
+        if "--speedup" not in sitl_args:
+            self.speedup = speedup if speedup is not None else (SPEEDUP if clock == "autopilot" else 1.0)
+            sitl_args = (*sitl_args, "--speedup", f"{self.speedup:g}")
+        else:
+            self.speedup = float(sitl_args[sitl_args.index("--speedup") + 1])
         self.instance = instance
         self.map_path = str(map_path)
         self.room_map = load_map(map_path)

@@ -98,15 +98,51 @@ def test_through_a_stall_or_a_lost_link_it_keeps_running_at_the_last_rate() -> N
     clock = AutopilotClock(wall=wall)
     sim = feed(clock, wall, 10.0, speedup=5.0, seconds=2.0)
     before = clock.now()
+    cfg = AutopilotClockConfig()
     wall.t += 3.0  # nothing for 3 s of wall time
     assert clock.free_running
-    assert clock.now() - before == pytest.approx(15.0, rel=0.02)  # a 1 s telemetry timeout would have fired
+    # held within max_lead_s of the last observation for hold_s, then running at 5x: a 1 s telemetry
+    # timeout would have fired
+    silence_s = cfg.max_lead_s + 5.0 * (3.0 - cfg.hold_s)
+    assert clock.now() - before == pytest.approx(silence_s, rel=0.02)
+    assert silence_s > 10.0
     wall.t += 0.02
     clock.observe(sim + 0.1)  # the autopilot was paused: its time barely moved
     assert clock.jumps == 1 and not clock.free_running
-    assert clock.now() >= before + 15.0  # still monotonic
+    assert clock.now() >= before + silence_s  # still monotonic
     sim = feed(clock, wall, sim + 0.1, speedup=5.0, seconds=1.0)
     assert clock.rate == pytest.approx(5.0, rel=0.05)  # measured afresh, not across the silence
+
+
+def test_an_autopilot_slowed_by_a_loaded_machine_is_never_overtaken_by_more_than_the_lead() -> None:
+    """Measured at 10x, the autopilot drops to 2x (a SITL starved of CPU): the clock must not run on at 10x,
+    or a 1.5 s heartbeat timeout fires after 0.15 s of wall time while the heartbeats, 0.5 s apart in wall
+    time now, are all on time."""
+    wall = FakeWall()
+    clock = AutopilotClock(wall=wall)
+    sim = feed(clock, wall, 20.0, speedup=10.0, seconds=3.0)
+    offset = clock.now() - sim
+    ahead = []
+    for _ in range(100):  # 2 s of wall time at 2x, observed every 20 ms
+        for _ in range(4):  # read between observations, as the 20 Hz streamer and timers do
+            wall.t += 0.005
+            ahead.append(clock.now() - offset - sim)
+        sim += 2.0 * 0.02
+        clock.observe(sim)
+    assert max(ahead) <= AutopilotClockConfig().max_lead_s + 1e-9
+    assert clock.rate == pytest.approx(2.0, rel=0.05)  # and it has measured the new pace
+    assert clock.jumps == 0
+
+
+def test_a_flood_of_observations_is_thinned_for_the_rate() -> None:
+    """A 10x autopilot sends hundreds of stamped messages per wall second: the rate is measured from one
+    every ``sample_wall_s`` and comes out the same."""
+    wall = FakeWall()
+    clock = AutopilotClock(wall=wall)
+    feed(clock, wall, 5.0, speedup=10.0, seconds=3.0, period_s=0.001)
+    assert clock.observations == 3000
+    assert len(clock._samples) <= AutopilotClockConfig().rate_window_s / AutopilotClockConfig().sample_wall_s + 2
+    assert clock.rate == pytest.approx(10.0, rel=0.02)
 
 
 def test_it_reads_time_boot_ms_and_timesync_from_messages() -> None:
@@ -124,7 +160,8 @@ def test_it_reads_time_boot_ms_and_timesync_from_messages() -> None:
     assert clock.observations == 51
 
 
-@pytest.mark.parametrize("field, value", [("hold_s", 0.0), ("max_slew", 1.0), ("rate_window_s", -1.0)])
+@pytest.mark.parametrize("field, value", [("hold_s", 0.0), ("max_slew", 1.0), ("rate_window_s", -1.0),
+                                          ("max_lead_s", 0.0), ("sample_wall_s", -0.1)])
 def test_bad_settings_are_refused_with_the_key(field: str, value: float) -> None:
     with pytest.raises(ValueError, match=f"clock.{field}"):
         AutopilotClockConfig(**{field: value})

@@ -118,9 +118,9 @@ def test_external_mode_change_yields(flight_factory):  # type: ignore[no-untyped
     w = f.watcher
     assert w.armed and w.custom_mode == (4 << 16 | 3 << 24), "not holding in AUTO.LOITER"
     # the companion stopped streaming: the FC keeps holding, for the next 1.5 s of its own telemetry
-    since = w.final().t_s
-    wait_until(lambda: w.final().t_s >= since + 1.5, 10, "1.5 s more telemetry from the FC")
-    held = [s for s in w.samples if s.t_s > since]
+    since = w.final().boot_s
+    wait_until(lambda: w.final().boot_s >= since + 1.5, 10, "1.5 s more telemetry from the FC")
+    held = [s for s in w.samples if s.boot_s > since]
     assert held and all(s.armed and s.position_m[2] > 0.5 for s in held)
     assert_logs_intact(f)
 
@@ -138,7 +138,9 @@ def test_map_update_blocking_the_path_replans_and_completes(flight_factory):  # 
     rc = f.wait(90)
     assert rc == 0, f.output()
     replans = [e for e in f.events() if e["kind"] == "plan" and "replanned" in e["message"]]
-    assert replans and all(e["replan_s"] < 1.0 for e in replans)
+    # the planner's own compute, in CPU seconds of its thread (replan_s is on the flight's clock, simulated
+    # time here, and the wall time says as much about the other processes of a shared machine)
+    assert replans and all(e["compute_cpu_s"] < 1.0 for e in replans)
     assert [e["reason"] for e in failsafes(f)][:1] == ["path_blocked"]
     # the vehicle stayed clear of the chair that appeared
     pts = f.watcher.airborne_points()

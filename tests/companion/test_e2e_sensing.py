@@ -29,6 +29,9 @@ pytestmark = [pytest.mark.sitl, pytest.mark.timeout(300)]
 # The companion times its trajectories, governor and timeouts on the SITL's own clock (--clock autopilot):
 # a SITL slowed below real time by a loaded machine then flies the same mission in simulated time.
 CLOCK = "autopilot"
+# In real time: the companion's compute (perception, replanning) takes wall time, so at a speed-up of S its
+# reaction latency would count S times over in simulated time, and the reaction time is what these check.
+SPEEDUP = 1.0
 # Places in the living room (no door on the way: a slow SITL on a loaded machine makes door passages fragile)
 # the dock-to-here route crosses x = 3.9 m near y = 4.2 m and passes the chair of apartment-chair-open.yaml (3.2, 5.2)
 LIVING_ROOM_SE = "4.8,3.0,1.0"
@@ -60,7 +63,7 @@ def assert_kept_clear_of_people(f, path, *, toward: bool = True):  # type: ignor
 def test_person_crossing_the_path_is_avoided_and_the_mission_completes(flight_factory, dialect, world_name):  # type: ignore[no-untyped-def]
     path = WORLDS / f"{world_name}.yaml"
     f = flight_factory(APARTMENT, "--world", str(path), "--sensor", "lidar360", "--dialect", dialect,
-                       config=config(), clock=CLOCK).start_sitl()
+                       config=config(), clock=CLOCK, speedup=SPEEDUP).start_sitl()
     rc = f.fly(LIVING_ROOM_SE, "--dialect", dialect, timeout_s=240)
     assert rc == 0, f.output()
     assert f.summary()["result"] == "completed"
@@ -73,7 +76,7 @@ def test_person_crossing_the_path_is_avoided_and_the_mission_completes(flight_fa
 def test_person_in_the_doorway_for_a_while_is_waited_for(flight_factory):  # type: ignore[no-untyped-def]
     path = WORLDS / "apartment-doorway-brief.yaml"
     f = flight_factory(APARTMENT, "--world", str(path), config=config(sensing={"blocked_timeout_s": 60.0}),
-                       clock=CLOCK).start_sitl()
+                       clock=CLOCK, speedup=SPEEDUP).start_sitl()
     rc = f.fly("bedside", timeout_s=280)
     assert rc == 0, f.output()
     assert f.summary()["result"] == "completed"
@@ -85,7 +88,7 @@ def test_person_in_the_doorway_for_a_while_is_waited_for(flight_factory):  # typ
 def test_person_staying_in_the_doorway_sends_the_vehicle_back_to_the_dock(flight_factory):  # type: ignore[no-untyped-def]
     path = WORLDS / "apartment-doorway-stays.yaml"
     f = flight_factory(APARTMENT, "--world", str(path),
-                       config=config(sensing={"blocked_timeout_s": 6.0}), clock=CLOCK).start_sitl()
+                       config=config(sensing={"blocked_timeout_s": 6.0}), clock=CLOCK, speedup=SPEEDUP).start_sitl()
     rc = f.fly("bedside", timeout_s=240)
     assert rc == 1, f.output()
     s = f.summary()
@@ -103,7 +106,8 @@ def test_unmapped_chair_on_the_path_is_detected_replanned_around_and_never_touch
     mission is not checked: in this cramped living room the replanned ways pass the table with the bare 0.35 m
     and the predicted-breach failsafe ended the runs measured so far; see docs/sensing-companion.md.)"""
     f = flight_factory(APARTMENT, "--world", str(WORLDS / "apartment-chair.yaml"), "--sensor", "lidar360",
-                       config=config(setpoints=FIXED_YAW, safety=CHAIR_SAFETY), clock=CLOCK).start_sitl()
+                       config=config(setpoints=FIXED_YAW, safety=CHAIR_SAFETY), clock=CLOCK,
+                       speedup=SPEEDUP).start_sitl()
     f.fly(BEYOND_THE_CHAIR, timeout_s=240)
     assert "replan" in actions(f)
     updates = [e for e in f.events() if e["kind"] == "command" and "map updated from sensing" in e["message"]]
@@ -118,7 +122,7 @@ def test_unmapped_chair_on_the_path_is_detected_replanned_around_and_never_touch
 def test_person_walking_up_to_the_hovering_vehicle_is_backed_away_from(flight_factory):  # type: ignore[no-untyped-def]
     path = WORLDS / "apartment-visitor.yaml"
     f = flight_factory(APARTMENT, "--world", str(path), "--sensor", "lidar360",
-                       config=config(mission={"hover_s": 15.0}), clock=CLOCK).start_sitl()
+                       config=config(mission={"hover_s": 15.0}), clock=CLOCK, speedup=SPEEDUP).start_sitl()
     rc = f.fly(VISITED_SPOT, timeout_s=240)
     assert collisions(f) == []
     assert "retreat" in actions(f), actions(f)
@@ -130,7 +134,7 @@ def test_person_walking_up_to_the_hovering_vehicle_is_backed_away_from(flight_fa
 def test_sensor_going_silent_mid_leg_holds_then_lands(flight_factory, dialect):  # type: ignore[no-untyped-def]
     f = flight_factory(APARTMENT, "--world", str(WORLDS / "apartment-chair-open.yaml"), "--sensor", "lidar360",
                        "--fault-control", "--dialect", dialect, config=config(setpoints=FIXED_YAW),
-                       clock=CLOCK).start_sitl()
+                       clock=CLOCK, speedup=SPEEDUP).start_sitl()
     f.start_companion(LIVING_ROOM_SE, "--dialect", dialect)
     wait_state(f, ("outbound",), timeout_s=120.0)
     # past the sofa and the table: the landing that follows is on open floor
@@ -150,7 +154,7 @@ def test_low_light_noisy_sensor_and_map_error_raise_no_phantoms(flight_factory):
     """Low light: the low-light profile, a noisy depth camera and the real furniture 5 cm off the map. Nothing
     the map does not have is in the way, so nothing must stop the mission."""
     f = flight_factory(APARTMENT, "--sensor", "depth", "--fault", "sensor:noisy,0.05", "--fault", "maperr:0.05,0.0",
-                       config=config(safety={"profile": "low-light"}), clock=CLOCK).start_sitl()
+                       config=config(safety={"profile": "low-light"}), clock=CLOCK, speedup=SPEEDUP).start_sitl()
     rc = f.fly(LIVING_ROOM_SE, timeout_s=280)
     assert rc == 0, f.output()
     assert f.summary()["result"] == "completed"
@@ -167,7 +171,8 @@ def test_a_companion_side_sensor_is_used_and_forwarded_to_the_flight_controller(
 
     port = 15600 + sitl_instance  # outside every range of tests/helpers/sitl.py
     f = flight_factory(APARTMENT, "--sensor", "depth", "--fault-control",
-                       config=config(sensing={"connect": f"udpin:127.0.0.1:{port}"}), clock=CLOCK).start_sitl()
+                       config=config(sensing={"connect": f"udpin:127.0.0.1:{port}"}), clock=CLOCK,
+                       speedup=SPEEDUP).start_sitl()
     counts: list[int] = []
     f.watcher.conn.mav.set_callback(lambda m: counts.append(m.value)
                                     if m.get_type() == "NAMED_VALUE_INT" and m.name == "PRX_RX" else None)

@@ -45,7 +45,7 @@ def test_the_flown_speed_stays_under_the_slow_zone_limit(flight_factory, tmp_pat
     w = f.watcher
     wait_until(lambda: not w.armed and w.ever_armed, 10, "the watcher to see the disarm")
     samples = [s for s in w.samples if s.armed and s.position_m[2] > 0.5]
-    times = np.array([s.t_s for s in samples])
+    times = np.array([s.boot_s for s in samples])  # the SITL's own (simulated) time
     points = np.array([s.position_m for s in samples])
     speed = flown_speed(times, points)
     inside = (points[:, 0] > x0 + 0.15) & (points[:, 0] < x1 - 0.15) & np.isfinite(speed)
@@ -76,7 +76,7 @@ def test_at_night_the_drone_goes_through_a_0_8_m_door_slowly(flight_factory, tmp
     w = f.watcher
     wait_until(lambda: not w.armed and w.ever_armed, 10, "the watcher to see the disarm")
     samples = [s for s in w.samples if s.armed and s.position_m[2] > 0.5]
-    times = np.array([s.t_s for s in samples])
+    times = np.array([s.boot_s for s in samples])  # the SITL's own (simulated) time
     points = np.array([s.position_m for s in samples])
     speed = flown_speed(times, points, half_window_s=0.2)
     in_door = (np.abs(points[:, 0] - 6.0) < 0.06) & (np.abs(points[:, 1] - 2.0) < 0.4) & np.isfinite(speed)

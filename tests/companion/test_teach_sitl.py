@@ -30,6 +30,9 @@ from tests.helpers.sitl import REPO_ROOT, held_instance, private_gcs_port, start
 pytestmark = [pytest.mark.sitl, pytest.mark.timeout(300)]
 
 INSTANCES = (101, 102, 103, 104, 105)
+# The SITL 4x faster than real time, the daemon on its clock (--clock autopilot): teaching and the frame
+# check read positions, not the wall clock; the 40 s hover (simulated) leaves 10 s of wall time to teach.
+SPEEDUP = "4"
 
 # the SITL starts at (1.0, 2.0) (SMALL_ROOM's dock); this map says the dock is 0.6 m further east, has a
 # sofa where the drone really stands and a landmark "here" above it
@@ -55,14 +58,14 @@ def daemon(tmp: Path, n: int, companion_map: Path, sitl_map: Path, frame: dict[s
     reports a position. Both are stopped on the way out (the daemon must exit 0)."""
     cfg: dict[str, Any] = {"link": {"connect": f"udpin:127.0.0.1:{14540 + n}", "connect_timeout_s": 20},
                            "control": {"socket": str(tmp / "control.sock")}, "logs": {"dir": str(tmp / "logs")},
-                           "mission": {"hover_s": 20.0}, "planner": {"iterations": 300}}
+                           "mission": {"hover_s": 40.0}, "planner": {"iterations": 300}}
     if frame is not None:
         cfg["frame"] = frame
     (tmp / "companion.yaml").write_text(yaml.safe_dump(cfg))
-    sitl = start_sitl(tmp, n, map_path=sitl_map)
+    sitl = start_sitl(tmp, n, "--speedup", SPEEDUP, map_path=sitl_map)
     out = open(tmp / "daemon.out", "wb")  # noqa: SIM115 - the child keeps its own descriptor
     proc = subprocess.Popen([sys.executable, "-m", "companion", "run", "--config", str(tmp / "companion.yaml"),
-                             "--map", str(companion_map)], cwd=REPO_ROOT,
+                             "--map", str(companion_map), "--clock", "autopilot"], cwd=REPO_ROOT,
                             env=dict(os.environ, PYTHONPATH=str(REPO_ROOT)), stdout=out, stderr=subprocess.STDOUT,
                             start_new_session=True)
     out.close()

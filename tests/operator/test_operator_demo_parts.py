@@ -91,3 +91,15 @@ def test_sitl_starts_on_its_instance_and_stops_with_its_group(tmp_path):
     assert not sitl.alive()
     with pytest.raises(ProcessLookupError):
         os.killpg(sitl.proc.pid, 0)
+
+
+@pytest.mark.parametrize("value, message", [("0", "must be a positive number: '0'"),
+                                            ("-2", "must be a positive number: '-2'"),
+                                            ("inf", "must be a positive number: 'inf'"),
+                                            ("fast", "not a number: 'fast'")])
+def test_a_bad_speedup_is_one_line_and_exit_2(value: str, message: str) -> None:
+    proc = subprocess.run([sys.executable, "-m", "companion.demo", "--speedup", value], capture_output=True,
+                          text=True, timeout=60)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines()[-1] == f"python -m companion.demo: error: argument --speedup: {message}"
+    assert "Traceback" not in proc.stderr

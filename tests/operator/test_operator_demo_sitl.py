@@ -18,11 +18,15 @@ from operator_fake_daemon import ROOT
 from companion import console, demo, report
 
 pytestmark = pytest.mark.sitl
+# The demo's own --speedup: the SITL 4x faster than real time, the companion on its clock. What these check
+# (the console, signals, landing, cleanup) does not depend on the wall clock; four times faster still leaves
+# the console a few seconds of wall time per leg to be drawn and keyed.
+SPEEDUP = ("--speedup", "4")
 
 
 def run_demo(tmp_path: Path, instance: int, *extra: str) -> subprocess.Popen[str]:
     return subprocess.Popen([sys.executable, "-m", "companion.demo", "--short", "--no-console",
-                             "--instance", str(instance), "--logs", str(tmp_path / "logs"), *extra],
+                             "--instance", str(instance), "--logs", str(tmp_path / "logs"), *SPEEDUP, *extra],
                             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             start_new_session=True)
 
@@ -204,7 +208,7 @@ class Terminal:
 
 def demo_cmd(tmp_path: Path, instance: int, *extra: str) -> list[str]:
     return [sys.executable, "-m", "companion.demo", "--instance", str(instance), "--logs", str(tmp_path / "logs"),
-            *extra]
+            *SPEEDUP, *extra]
 
 
 def test_demo_on_a_terminal_flies_with_the_live_console(tmp_path):
