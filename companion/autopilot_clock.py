@@ -19,8 +19,11 @@ What it does when the autopilot's time misbehaves (documented in docs/simulated-
 - *Jumps.* An observation more than ``jump_tolerance_s`` behind the running value (an autopilot reboot,
   ``time_boot_ms`` back near 0) or more than ``jump_tolerance_s`` ahead of it (a new time base) is a jump:
   the clock re-anchors the autopilot's new time line onto its own, continuing from where it was, counts it
-  (``jumps``) and measures the rate afresh. Small corrections within the tolerance are absorbed by slewing:
-  the running value moves toward the autopilot's at most ``max_slew`` (10 %) faster or slower than the rate.
+  (``jumps``) and measures the rate afresh. Small differences within the tolerance are absorbed by slewing,
+  never by a step: behind the autopilot the running value runs at most ``max_catch_up`` (100 %) faster than
+  the rate until it has caught up; ahead of it, at most ``max_slew`` (10 %) slower, and it never gets more
+  than ``max_lead_s`` (0.3 s) ahead of the last observation while they flow: an autopilot slowed by a
+  loaded machine is not overtaken, so a timeout never fires early.
 - *Stalls and link loss.* Without observations the clock extrapolates at the last rate for ``hold_s``
   (wall) and then goes on at that rate as a *free-running* clock (``free_running`` True): it never stops, so
   the companion's own link-loss and telemetry-timeout failsafes still fire, in autopilot time as measured
@@ -52,7 +55,9 @@ class AutopilotClockConfig:
     rate_window_s: float = 2.0  # wall seconds of observations the rate is measured over
     rate_pair_s: float = 0.25  # the rate is the median slope over pairs of observations this far apart
     jump_tolerance_s: float = 1.0  # an observation this far from the running value re-anchors the clock
-    max_slew: float = 0.1  # small differences are absorbed at most this fraction faster / slower
+    max_slew: float = 0.1  # a clock ahead of the autopilot slows by at most this fraction (within the lead)
+    max_catch_up: float = 1.0  # a clock behind it runs at most this fraction faster until it has caught up
+    close_wall_s: float = 0.25  # a difference is closed over about this much wall time, within those bounds
     hold_s: float = 0.5  # wall seconds without observations before the clock is free-running
     max_lead_s: float = 0.3  # while observations flow, the clock runs at most this far beyond the last one
     sample_wall_s: float = 0.02  # observations closer (wall) to the last one kept are not kept for the rate
@@ -62,7 +67,7 @@ class AutopilotClockConfig:
 
     def __post_init__(self) -> None:
         for name in ("rate_window_s", "rate_pair_s", "jump_tolerance_s", "hold_s", "slice_wall_s", "min_rate",
-                     "max_lead_s", "sample_wall_s"):
+                     "max_lead_s", "sample_wall_s", "max_catch_up", "close_wall_s"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"clock.{name}: must be > 0 (got {getattr(self, name)})")
         if not 0 <= self.max_slew < 1:
@@ -164,11 +169,13 @@ class AutopilotClock:
                     measured = (target - first_s) / (wall_s - first_wall)
                 if measured is not None:
                     self._rate = min(max(measured, cfg.min_rate), cfg.max_rate)
-            # slew toward the autopilot's value: re-anchor here, with a rate that closes the difference
-            # over the next second of autopilot time, bounded by max_slew
-            error = target - current
+            # slew toward the autopilot's value: re-anchor here, with a rate that closes the difference over
+            # about close_wall_s, at most max_catch_up faster (behind) or max_slew slower (ahead; the lead cap
+            # of _value bounds how far ahead it gets). A SITL that speeds up is caught up with in a fraction of a
+            # second, so a hover timed on this clock lasts its time on the autopilot's.
+            error_fraction = (target - current) / (self._rate * cfg.close_wall_s)
             self._anchor_s, self._anchor_wall_s = current, wall_s
-            self._slewed_rate = self._rate * (1.0 + max(-cfg.max_slew, min(cfg.max_slew, error)))
+            self._slewed_rate = self._rate * (1.0 + max(-cfg.max_slew, min(cfg.max_catch_up, error_fraction)))
             self._cond.notify_all()
 
     def observe_message(self, msg: object, wall_s: float | None = None) -> None:

@@ -1,4 +1,4 @@
-"""The companion on the autopilot's clock (``--clock autopilot``) against a SITL twice as fast as real time.
+"""The companion on the autopilot's clock (``--clock autopilot``) against a SITL ten times faster than real time.
 
 Checked in the autopilot's own time (``time_boot_ms`` of the LOCAL_POSITION_NED messages in the flight's
 tlog, interpolated at the wall times the companion logged its events): the 4 s hover lasts 4 s of simulated
@@ -41,7 +41,7 @@ def _tlog(flight: Flight) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def test_hover_and_setpoint_rate_run_in_the_autopilots_time(tmp_path: Path) -> None:
-    flight = Flight(tmp_path, INSTANCE, REPO_ROOT / "config" / "rooms" / "apartment.yaml", "--speedup", "2",
+    flight = Flight(tmp_path, INSTANCE, REPO_ROOT / "config" / "rooms" / "apartment.yaml", "--speedup", "10",
                     config={"mission": {"hover_s": HOVER_S}})
     try:
         flight.start_sitl()
