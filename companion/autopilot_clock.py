@@ -19,11 +19,12 @@ What it does when the autopilot's time misbehaves (documented in docs/simulated-
 - *Jumps.* An observation more than ``jump_tolerance_s`` behind the running value (an autopilot reboot,
   ``time_boot_ms`` back near 0) or more than ``jump_tolerance_s`` ahead of it (a new time base) is a jump:
   the clock re-anchors the autopilot's new time line onto its own, continuing from where it was, counts it
-  (``jumps``) and measures the rate afresh. Small differences within the tolerance are absorbed by slewing,
-  never by a step: behind the autopilot the running value runs at most ``max_catch_up`` (100 %) faster than
-  the rate until it has caught up; ahead of it, at most ``max_slew`` (10 %) slower, and it never gets more
-  than ``max_lead_s`` (0.3 s) ahead of the last observation while they flow: an autopilot slowed by a
-  loaded machine is not overtaken, so a timeout never fires early.
+  (``jumps``) and measures the rate afresh.
+- *Following.* Within the tolerance the clock is the autopilot's time: each observation re-anchors it (a
+  clock that was behind steps up to it, one that was ahead stands still until the autopilot passes it),
+  and while observations flow it never runs more than ``max_lead_s`` (0.3 s) beyond the last one, so an
+  autopilot slowed by a loaded machine is not overtaken and a timeout never fires early. It does not slew:
+  a trajectory timed on this clock then flies at its planned speed in the autopilot's time.
 - *Stalls and link loss.* Without observations the clock extrapolates at the last rate for ``hold_s``
   (wall) and then goes on at that rate as a *free-running* clock (``free_running`` True): it never stops, so
   the companion's own link-loss and telemetry-timeout failsafes still fire, in autopilot time as measured
@@ -55,9 +56,6 @@ class AutopilotClockConfig:
     rate_window_s: float = 2.0  # wall seconds of observations the rate is measured over
     rate_pair_s: float = 0.25  # the rate is the median slope over pairs of observations this far apart
     jump_tolerance_s: float = 1.0  # an observation this far from the running value re-anchors the clock
-    max_slew: float = 0.1  # a clock ahead of the autopilot slows by at most this fraction (within the lead)
-    max_catch_up: float = 1.0  # a clock behind it runs at most this fraction faster until it has caught up
-    close_wall_s: float = 0.25  # a difference is closed over about this much wall time, within those bounds
     hold_s: float = 0.5  # wall seconds without observations before the clock is free-running
     max_lead_s: float = 0.3  # while observations flow, the clock runs at most this far beyond the last one
     sample_wall_s: float = 0.02  # observations closer (wall) to the last one kept are not kept for the rate
@@ -67,11 +65,9 @@ class AutopilotClockConfig:
 
     def __post_init__(self) -> None:
         for name in ("rate_window_s", "rate_pair_s", "jump_tolerance_s", "hold_s", "slice_wall_s", "min_rate",
-                     "max_lead_s", "sample_wall_s", "max_catch_up", "close_wall_s"):
+                     "max_lead_s", "sample_wall_s"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"clock.{name}: must be > 0 (got {getattr(self, name)})")
-        if not 0 <= self.max_slew < 1:
-            raise ValueError(f"clock.max_slew: must be in [0, 1) (got {self.max_slew})")
         if not self.max_rate > self.min_rate:
             raise ValueError(f"clock.max_rate: must be > min_rate (got {self.max_rate})")
 
@@ -89,7 +85,6 @@ class AutopilotClock:
         self._anchor_s = 0.0
         self._anchor_wall_s = start
         self._rate = 1.0  # measured
-        self._slewed_rate = 1.0  # what the running value advances at until the next observation
         self._offset_s = 0.0  # own time = autopilot time + offset (changes only at a jump)
         self._samples: deque[tuple[float, float]] = deque()  # (wall, autopilot) since the last jump
         self._last_wall_s: float | None = None
@@ -117,7 +112,7 @@ class AutopilotClock:
             return self._last_wall_s is None or self._wall() - self._last_wall_s > self.config.hold_s
 
     def _running(self, wall_s: float) -> float:
-        return self._anchor_s + self._slewed_rate * max(wall_s - self._anchor_wall_s, 0.0)
+        return self._anchor_s + self._rate * max(wall_s - self._anchor_wall_s, 0.0)
 
     def _value(self, wall_s: float) -> float:
         """The clock at ``wall_s``: the running value, held within ``max_lead_s`` of the last observation
@@ -169,13 +164,13 @@ class AutopilotClock:
                     measured = (target - first_s) / (wall_s - first_wall)
                 if measured is not None:
                     self._rate = min(max(measured, cfg.min_rate), cfg.max_rate)
-            # slew toward the autopilot's value: re-anchor here, with a rate that closes the difference over
-            # about close_wall_s, at most max_catch_up faster (behind) or max_slew slower (ahead; the lead cap
-            # of _value bounds how far ahead it gets). A SITL that speeds up is caught up with in a fraction of a
-            # second, so a hover timed on this clock lasts its time on the autopilot's.
-            error_fraction = (target - current) / (self._rate * cfg.close_wall_s)
-            self._anchor_s, self._anchor_wall_s = current, wall_s
-            self._slewed_rate = self._rate * (1.0 + max(-cfg.max_slew, min(cfg.max_catch_up, error_fraction)))
+            # follow the autopilot: run on from this observation at the measured rate. A clock that was
+            # behind steps up to it (by less than the jump tolerance; at 10x, a few hundredths of a second);
+            # one that was ahead is held by the floor of _value until the autopilot passes it. Slewing
+            # instead (running faster or slower than the autopilot to close a difference) would make a
+            # trajectory timed on this clock fly faster or slower than planned in the autopilot's time: a
+            # 100 % catch-up flew a 0.5 m/s night profile at 0.63 m/s.
+            self._anchor_s, self._anchor_wall_s = target, wall_s
             self._cond.notify_all()
 
     def observe_message(self, msg: object, wall_s: float | None = None) -> None:
@@ -206,7 +201,7 @@ class AutopilotClock:
                 now = self._value(self._wall())
                 if now >= deadline_s:
                     return True
-                wait_wall = min((deadline_s - now) / max(self._slewed_rate, self.config.min_rate), slice_s)
+                wait_wall = min((deadline_s - now) / max(self._rate, self.config.min_rate), slice_s)
                 self._cond.wait(wait_wall)
 
 

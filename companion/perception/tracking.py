@@ -34,8 +34,6 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import connected_components
 
 from companion.perception.decode import BinState
 from companion.perception.placement import PlacedScan
@@ -102,6 +100,12 @@ def cluster_points(points_xy: FloatArray, origin_xy: tuple[float, float], gap_m:
     if k == 0:
         return []
     d = np.hypot(pts[:, None, 0] - pts[None, :, 0], pts[:, None, 1] - pts[None, :, 1])
+    # imported here: scipy.sparse costs a flight without sensing about 0.4 s of CPU at start-up, and the
+    # companion imports this module for its decision types (a function-level import is a dict lookup after
+    # the first scan)
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import connected_components
+
     _, roots = connected_components(csr_matrix(d < gap_m), directed=False)
     clusters = []
     for root in np.unique(roots):

@@ -75,22 +75,32 @@ def test_a_leap_forward_is_not_a_leap_of_the_clock() -> None:
     assert clock.now() - before < 0.1  # deadlines set before it are not all expired at once
 
 
-def test_small_differences_are_slewed_not_stepped() -> None:
+def test_a_small_difference_is_followed_at_once_and_the_clock_stays_monotonic() -> None:
+    """Within the jump tolerance the clock is the autopilot's time: 0.3 s ahead is followed at the next
+    observation (a slew would fly a trajectory timed on it faster than planned in the autopilot's time),
+    0.2 s behind is waited out, never gone back on."""
     wall = FakeWall()
     clock = AutopilotClock(wall=wall)
     sim = feed(clock, wall, 10.0, speedup=1.0, seconds=2.0)
     offset = clock.now() - sim
     sim += 0.3  # the autopilot is 0.3 s ahead (within the jump tolerance)
+    wall.t += 0.02
+    sim += 0.02
+    clock.observe(sim)
+    assert clock.jumps == 0
+    assert clock.now() - sim == pytest.approx(offset, abs=1e-6)  # followed: no difference left
+    sim -= 0.2  # now 0.2 s behind (a late, stale stamp)
+    before = clock.now()
     readings = []
-    for _ in range(200):
+    for _ in range(20):
         wall.t += 0.02
         sim += 0.02
         clock.observe(sim)
         readings.append(clock.now())
-    steps = [b - a for a, b in zip(readings, readings[1:], strict=False)]
     assert clock.jumps == 0
-    assert max(steps) <= 0.02 * (1 + AutopilotClockConfig().max_catch_up) + 1e-6  # never faster than the slew
-    assert clock.now() - sim == pytest.approx(offset, abs=0.02)  # and the difference is gone
+    assert all(b >= a for a, b in zip([before, *readings], readings, strict=False))  # never back
+    assert readings[8] == pytest.approx(readings[0], abs=1e-9)  # it stood still while the autopilot caught up
+    assert clock.now() - sim == pytest.approx(offset, abs=1e-6)  # and follows it again
 
 
 def test_through_a_stall_or_a_lost_link_it_keeps_running_at_the_last_rate() -> None:
@@ -160,7 +170,7 @@ def test_it_reads_time_boot_ms_and_timesync_from_messages() -> None:
     assert clock.observations == 51
 
 
-@pytest.mark.parametrize("field, value", [("hold_s", 0.0), ("max_slew", 1.0), ("rate_window_s", -1.0),
+@pytest.mark.parametrize("field, value", [("hold_s", 0.0), ("jump_tolerance_s", 0.0), ("rate_window_s", -1.0),
                                           ("max_lead_s", 0.0), ("sample_wall_s", -0.1)])
 def test_bad_settings_are_refused_with_the_key(field: str, value: float) -> None:
     with pytest.raises(ValueError, match=f"clock.{field}"):

@@ -83,5 +83,9 @@ def test_at_night_the_drone_goes_through_a_0_8_m_door_slowly(flight_factory, tmp
     print(f"night: at most {np.nanmax(speed[in_door]):.3f} m/s in the bedroom door ({in_door.sum()} samples)")
     assert in_door.sum() >= 4, "never went through the bedroom door"
     assert np.nanmax(speed[in_door]) <= 0.3 + TOLERANCE_M_S
+    # and nowhere faster than the low-light profile's 0.5 m/s (speeds from the SITL's own time stamps: from
+    # the watcher's arrival times, bunched on a loaded machine, this once read 0.80 m/s)
+    print(f"night: at most {np.nanmax(speed):.3f} m/s anywhere")
+    assert np.nanmax(speed) <= 0.5 + TOLERANCE_M_S
     assert w.min_margin_m(f.room_map) >= -0.05  # the normal 0.35 m clearance, flown
     assert f.summary()["result"] == "completed"
