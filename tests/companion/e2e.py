@@ -159,8 +159,11 @@ class Flight:
     """One SITL + one watcher + one ``companion`` process, cleaned up by :meth:`close`."""
 
     def __init__(self, tmp_path: Path, instance: int, map_path: str | Path, *sitl_args: str,
-                 config: dict[str, Any] | None = None, clock: str = "autopilot", speedup: float | None = None):
+                 config: dict[str, Any] | None = None, clock: str = "autopilot", speedup: float | None = None,
+                 sitl_map: str | Path | None = None):
         self.tmp = Path(tmp_path)
+        # the SITL's world: the companion's map unless the test flies a map that differs from the truth
+        self.sitl_map_path = str(sitl_map if sitl_map is not None else map_path)
         self.clock = clock  # companion --clock: "autopilot" times the companion on the SITL's time_boot_ms
         if clock == "wall" and speedup not in (None, 1.0):
             raise ValueError("a companion on the wall clock needs a SITL in real time (speedup 1)")
@@ -195,7 +198,7 @@ class Flight:
 
     def start_sitl(self) -> Flight:
         self.watcher = Watcher(private_gcs_port(self.instance)).start()  # start_sitl's --gcs-port
-        self.sitl = start_sitl(self.tmp, self.instance, *self.sitl_args, map_path=self.map_path)
+        self.sitl = start_sitl(self.tmp, self.instance, *self.sitl_args, map_path=self.sitl_map_path)
         return self
 
     def start_companion(self, to: str, *extra: str) -> Flight:
