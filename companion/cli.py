@@ -335,6 +335,9 @@ def _fly(args: argparse.Namespace) -> int:
         session.close()
 
 
+GATE_RECORD_WAIT_S = 2.0  # the command gate writes its record right after the executor took the goto
+
+
 def _warm_up_planner(session: _Session) -> None:
     """Load the planner's compiled kernels now, not when the first mission plans (daemon only)."""
     from companion.planning import warm_up
@@ -368,7 +371,9 @@ def _run(args: argparse.Namespace) -> int:
             goto = executor.next_goto(0.5)
             if goto is None:
                 continue
-            place, asked = goto.place, goto.source  # the gate's record went to the idle log, before this one
+            place, asked = goto.place, goto.source
+            if goto.logged is not None:  # the gate's record of this goto goes to the idle log, before this one
+                goto.logged.wait(GATE_RECORD_WAIT_S)
             log_dir = session.start_flight_logs(place)
             if asked is not None:
                 session.events.emit("command", f"mission asked by {asked}: goto {place}", source=asked, cmd="goto")

@@ -137,15 +137,20 @@ class GatedHandler:
         name = command_name(cmd)
         label = f"{name.value} {cmd.place[:MAX_PLACE_CHARS]}" if isinstance(cmd, Goto) else name.value
         checked = self._check(cmd, name)
+        logged = threading.Event()
         if checked is None:
-            # a goto carries its source: the daemon names the asker in the flight log it opens for it
-            reply = self.inner.submit(replace(cmd, source=self.source) if isinstance(cmd, Goto) else cmd)
+            # a goto carries its source (the daemon names the asker in the flight log it opens for it) and
+            # the event this record sets once written (it opens that log only then)
+            reply = self.inner.submit(replace(cmd, source=self.source, logged=logged) if isinstance(cmd, Goto) else cmd)
             verdict = Verdict.ACCEPTED if reply.ok else Verdict.REFUSED
         else:
             reply, verdict = checked
         outcome = "accepted" if reply.ok else f"refused: {reply.error}"
-        self.log.emit("command", f"{self.source}: {label}: {outcome}", source=self.source, cmd=name.value,
-                      ok=reply.ok, verdict=verdict.value)
+        try:
+            self.log.emit("command", f"{self.source}: {label}: {outcome}", source=self.source, cmd=name.value,
+                          ok=reply.ok, verdict=verdict.value)
+        finally:
+            logged.set()
         return reply, verdict
 
     def _check(self, cmd: MissionCommand, name: CommandName) -> tuple[Reply, Verdict] | None:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import enum
 import json
+import threading
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -49,6 +50,9 @@ class Goto:
 
     place: str  # a place name of the map, or "X,Y,Z" in room metres
     source: str | None = field(default=None, compare=False)  # who asked (set by the command gate), for the log
+    # set by the command gate once its own record of this command is written: the daemon opens the flight's
+    # log only after it, so that record is always in the idle log and never in the flight's
+    logged: threading.Event | None = field(default=None, compare=False, repr=False)
 
 
 @dataclass(frozen=True)

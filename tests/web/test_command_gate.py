@@ -145,3 +145,26 @@ def test_a_gate_needs_a_source(parts) -> None:  # type: ignore[no-untyped-def]
     clock, inner, _ = parts
     with pytest.raises(ValueError, match="source"):
         GatedHandler(inner, "", TokenBucket(clock), inner.events)
+
+
+def test_an_accepted_goto_is_marked_logged_only_once_the_gates_record_is_written(parts) -> None:  # type: ignore[no-untyped-def]
+    """The daemon opens a flight's log when the executor hands it the goto, which can be before the gate
+    has written its record: the goto carries an event the gate sets after writing, and the daemon waits for
+    it, so the record always lands in the idle log (a 10x SITL made this race show in the browser test)."""
+    clock, inner, records = parts
+    seen: list[tuple[bool, int]] = []  # (logged already?, records written) when the executor took it
+    submit = inner.submit
+
+    def take(cmd: MissionCommand) -> Reply:
+        assert isinstance(cmd, Goto) and cmd.logged is not None
+        seen.append((cmd.logged.is_set(), len(records)))
+        return submit(cmd)
+
+    inner.submit = take  # type: ignore[method-assign]
+    gate = GatedHandler(inner, "web 10.0.0.2", TokenBucket(clock), inner.events)
+    assert gate.submit(Goto("armchair")).ok
+    assert seen == [(False, 0)]  # handed over before the record ...
+    (goto,) = inner.submitted
+    assert isinstance(goto, Goto) and goto.logged is not None and goto.logged.is_set()  # ... marked after it
+    assert [r["message"] for r in records] == ["web 10.0.0.2: goto armchair: accepted"]
+    assert goto == Goto("armchair") and goto.source == "web 10.0.0.2"
