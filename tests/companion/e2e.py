@@ -34,8 +34,8 @@ from mission.roommap import RoomMap, load_map
 from mission.safety import NORMAL
 from tests.helpers.sitl import REPO_ROOT, SitlHandle, private_gcs_port, start_sitl
 
-# QGroundControl's PX4 mode names -> pymavlink's px4_map keys ((base_mode, main mode, sub mode) there)
 SPEEDUP = 10.0  # the SITL's --speedup under ``clock="autopilot"`` unless a test asks otherwise
+# QGroundControl's PX4 mode names -> pymavlink's px4_map keys ((base_mode, main mode, sub mode) there)
 PX4_MODES = {"POSCTL": "POSCTL", "AUTO.LOITER": "LOITER", "AUTO.LAND": "LAND", "OFFBOARD": "OFFBOARD"}
 
 
@@ -147,6 +147,17 @@ class Watcher:
         return self.samples[-1]
 
 
+def flown_speed(times_s: np.ndarray, points_m: np.ndarray,
+                half_window_s: float = 0.25) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Horizontal speed (m/s) at each sample from its neighbours +-half_window_s away (nan at the ends), and
+    the index range (lo, hi) of each sample's window. ``times_s``: the SITL's own time stamps."""
+    lo = np.searchsorted(times_s, times_s - half_window_s)
+    hi = np.clip(np.searchsorted(times_s, times_s + half_window_s) - 1, 0, len(times_s) - 1)
+    dt = times_s[hi] - times_s[lo]
+    step = np.linalg.norm(points_m[hi, :2] - points_m[lo, :2], axis=1)
+    return np.where(dt > half_window_s, step / np.maximum(dt, 1e-9), np.nan), lo, hi
+
+
 def wait_until(cond: Any, timeout_s: float, what: str, period_s: float = 0.1) -> None:
     deadline = time.monotonic() + timeout_s
     while not cond():
@@ -170,10 +181,8 @@ class Flight:
         if "--speedup" in sitl_args and speedup is not None:
             raise ValueError("give the speed-up once: speedup= or --speedup")
         if "--speedup" not in sitl_args:
-            self.speedup = speedup if speedup is not None else (SPEEDUP if clock == "autopilot" else 1.0)
-            sitl_args = (*sitl_args, "--speedup", f"{self.speedup:g}")
-        else:
-            self.speedup = float(sitl_args[sitl_args.index("--speedup") + 1])
+            speed = speedup if speedup is not None else (SPEEDUP if clock == "autopilot" else 1.0)
+            sitl_args = (*sitl_args, "--speedup", f"{speed:g}")
         self.instance = instance
         self.map_path = str(map_path)
         self.room_map = load_map(map_path)

@@ -26,7 +26,7 @@ import yaml
 from mission.cli import main as mission_main
 from mission.roommap import RoomMap, load_map
 from mission.safety import NORMAL
-from tests.companion.e2e import Flight, wait_until
+from tests.companion.e2e import Flight, flown_speed, wait_until
 from tests.helpers.scenes import TrueBox, apartment_truth, rasterise, write_grid
 from tests.helpers.sitl import REPO_ROOT
 
@@ -39,16 +39,6 @@ FAST = {"mission": {"hover_s": 1.0}, "planner": {"iterations": 300}}
 # Places in the imported flat, where a household would teach them: through the door in the wall at x = 8 m,
 # through the north wall's door at x = 4.0 .. 4.9 m, and through the door at y = 5 .. 6 m in the wall at x = 14 m
 FLAT_PLACES = {"study": [11.0, 4.0, 1.2], "bedroom": [4.5, 12.0, 1.0], "kitchen": [17.0, 4.0, 1.0]}
-
-
-def flown_speed(times_s: np.ndarray, points_m: np.ndarray, half_window_s: float = 0.25) -> tuple[np.ndarray, ...]:
-    """Horizontal speed at each sample from its neighbours +-half_window_s away (nan at the ends), and the
-    index range of each window."""
-    lo = np.searchsorted(times_s, times_s - half_window_s)
-    hi = np.clip(np.searchsorted(times_s, times_s + half_window_s) - 1, 0, len(times_s) - 1)
-    dt = times_s[hi] - times_s[lo]
-    step = np.linalg.norm(points_m[hi, :2] - points_m[lo, :2], axis=1)
-    return np.where(dt > half_window_s, step / np.maximum(dt, 1e-9), np.nan), lo, hi
 
 
 def check_mission(flight: Flight, first_sample: int, place: str, truth: RoomMap) -> int:

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 import yaml
 
-from tests.companion.e2e import wait_until
+from tests.companion.e2e import flown_speed, wait_until
 from tests.helpers.sitl import REPO_ROOT
 
 pytestmark = [pytest.mark.sitl, pytest.mark.timeout(240)]
@@ -21,15 +21,6 @@ pytestmark = [pytest.mark.sitl, pytest.mark.timeout(240)]
 LIMIT_M_S = 0.3
 TOLERANCE_M_S = 0.1  # tracking and estimate noise of the SITL's position controller
 BAND_X_M = (2.0, 3.0)
-
-
-def flown_speed(times_s: np.ndarray, points_m: np.ndarray, half_window_s: float = 0.25) -> np.ndarray:
-    """Horizontal speed at each sample from its neighbours +-half_window_s away (nan at the ends)."""
-    lo = np.searchsorted(times_s, times_s - half_window_s)
-    hi = np.clip(np.searchsorted(times_s, times_s + half_window_s) - 1, 0, len(times_s) - 1)
-    dt = times_s[hi] - times_s[lo]
-    step = np.linalg.norm(points_m[hi, :2] - points_m[lo, :2], axis=1)
-    return np.where(dt > half_window_s, step / np.maximum(dt, 1e-9), np.nan)
 
 
 def test_the_flown_speed_stays_under_the_slow_zone_limit(flight_factory, tmp_path):  # type: ignore[no-untyped-def]
@@ -47,7 +38,7 @@ def test_the_flown_speed_stays_under_the_slow_zone_limit(flight_factory, tmp_pat
     samples = [s for s in w.samples if s.armed and s.position_m[2] > 0.5]
     times = np.array([s.boot_s for s in samples])  # the SITL's own (simulated) time
     points = np.array([s.position_m for s in samples])
-    speed = flown_speed(times, points)
+    speed = flown_speed(times, points)[0]
     inside = (points[:, 0] > x0 + 0.15) & (points[:, 0] < x1 - 0.15) & np.isfinite(speed)
     outside = ((points[:, 0] < x0 - 0.5) | (points[:, 0] > x1 + 0.5)) & np.isfinite(speed)
     print(f"flown speed: at most {np.nanmax(speed[inside]):.3f} m/s in the band ({inside.sum()} samples), "
@@ -78,7 +69,7 @@ def test_at_night_the_drone_goes_through_a_0_8_m_door_slowly(flight_factory, tmp
     samples = [s for s in w.samples if s.armed and s.position_m[2] > 0.5]
     times = np.array([s.boot_s for s in samples])  # the SITL's own (simulated) time
     points = np.array([s.position_m for s in samples])
-    speed = flown_speed(times, points, half_window_s=0.2)
+    speed = flown_speed(times, points, half_window_s=0.2)[0]
     in_door = (np.abs(points[:, 0] - 6.0) < 0.06) & (np.abs(points[:, 1] - 2.0) < 0.4) & np.isfinite(speed)
     print(f"night: at most {np.nanmax(speed[in_door]):.3f} m/s in the bedroom door ({in_door.sum()} samples)")
     assert in_door.sum() >= 4, "never went through the bedroom door"
