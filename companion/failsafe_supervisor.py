@@ -195,11 +195,17 @@ class FailsafeSupervisor:
         key = (exp.phase, id(exp.source))
         if key != self._tracking_key:
             self._tracking, self._tracking_key = trk.TrackingState(), key
+        target_age_s = snap.age_s("POSITION_TARGET_LOCAL_NED")
+        recent = None
+        if isinstance(exp.source, TrajectorySource) and exp.streaming and math.isfinite(target_age_s):
+            window_s = min(target_age_s, self.tracking_tolerances.target_max_age_s)
+            back_s = np.linspace(0.0, window_s + self.tracking_tolerances.target_latency_s, 11)
+            recent = exp.source.reference_many(now_s - back_s)[0]  # what the stream sent over that time
         sample = trk.TrackingSample(
             time_s=now_s, position_m=snap.position_m, velocity_m_s=snap.velocity_m_s or (0.0, 0.0, 0.0),
             setpoint_m=ctx.setpoint_m, setpoint_velocity_m_s=ctx.setpoint_velocity_m_s or (0.0, 0.0, 0.0),
             target_m=snap.target_position_m, target_velocity_m_s=snap.target_velocity_m_s,
-            target_age_s=snap.age_s("POSITION_TARGET_LOCAL_NED"))
+            target_age_s=target_age_s, recent_setpoints_m=recent)
         self._tracking, fault, err = trk.judge_tracking(self._tracking, sample, self.tracking_tolerances)
         self.worst = self.worst.add(err, exp.phase)
         if fault is None:

@@ -35,6 +35,8 @@ class SetpointSummary:
     sent: int = 0
     interval_error_p50_ms: float | None = None  # |interval - period| percentiles, milliseconds
     interval_error_p99_ms: float | None = None
+    stalls: int = 0  # the stream fell silent longer than 2.5 periods and the trajectory waited (in all)
+    stalled_s: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -122,7 +124,8 @@ class FlightSummary:
                                 for p in self.failsafe_params],
             "setpoints": {"rate_hz": self.setpoints.rate_hz, "sent": self.setpoints.sent,
                           "interval_error_p50_ms": self.setpoints.interval_error_p50_ms,
-                          "interval_error_p99_ms": self.setpoints.interval_error_p99_ms},
+                          "interval_error_p99_ms": self.setpoints.interval_error_p99_ms,
+                          "stalls": self.setpoints.stalls, "stalled_s": self.setpoints.stalled_s},
             "link": {"loss_pct": self.link.loss_pct, "errors": self.link.errors, "signing": self.link.signing},
             "final_state": self.final_state,
             "sensing": None if self.sensing is None else asdict(self.sensing),

@@ -49,6 +49,18 @@ class GovernedSource(TrajectorySource):
     def rate(self) -> float:
         return self._rate
 
+    def pause(self, from_s: float, to_s: float) -> None:
+        """Nothing was streamed between clock times ``from_s`` and ``to_s``: ``tau`` does not advance over it
+        (what the mission thread already read inside it is taken back; the rate is kept)."""
+        from_s = max(from_s, self.t0_s)
+        if not to_s > from_s:
+            return
+        with self._lock:
+            self._advance(from_s)
+            if self._t_s > from_s:  # advanced into the silence by another reader: take that back
+                self._tau_s = max(0.0, self._tau_s - self._rate * (min(self._t_s, to_s) - from_s))
+            self._t_s = max(self._t_s, to_s)
+
     def tau_at(self, t_s: float) -> float:
         """Trajectory time (s) reached at clock time ``t_s``, extrapolated with the current rate."""
         with self._lock:

@@ -123,6 +123,12 @@ class TrajectorySource:
     ``yaw_mode``: "path" turns the nose along the horizontal velocity (kept when slow, so it stays finite);
     "fixed" keeps ``yaw_rad``. The velocity feed-forward never exceeds the trajectory's speed cap (slow
     zones), whatever the trajectory's own velocity says.
+
+    :meth:`pause` takes a silence of the stream out of the trajectory's time: after the companion stalled
+    (a loaded computer; in simulated time a stall of the wall clock is ``speedup`` times longer), the
+    reference goes on from where the stream left off instead of jumping to where it would have been. The
+    flight controller held the last setpoint meanwhile; a jump would have it race a step of up to
+    ``stall * speed`` to catch up, faster than planned, in a slow zone too.
     """
 
     def __init__(self, trajectory: Trajectory, t0_s: float, yaw_rad: float, yaw_mode: str = "fixed",
@@ -132,6 +138,12 @@ class TrajectorySource:
         self.yaw_mode = yaw_mode
         self._yaw = _finite_yaw(yaw_rad)
         self._min_speed = min_yaw_speed_m_s
+
+    def pause(self, from_s: float, to_s: float) -> None:
+        """Nothing was streamed between clock times ``from_s`` and ``to_s``: the trajectory waits that long."""
+        from_s = max(from_s, self.t0_s)  # a silence before the trajectory began is none of its time
+        if to_s > from_s:
+            self.t0_s += to_s - from_s
 
     def progress(self, t_s: float) -> float:
         d = float(self.trajectory.duration_s)
@@ -229,19 +241,29 @@ class StreamStats:
     missed_ticks: int
     last_sent_s: float | None
     intervals_s: tuple[float, ...]  # the most recent send intervals
+    stalls: int = 0  # sends later than the stall threshold (the trajectory waited, see Streamer)
+    stalled_s: float = 0.0  # clock time the trajectory waited for the stream, in all
 
 
 class Streamer:
-    """Sends the current source's setpoint at ``rate_hz`` on the link from its own thread."""
+    """Sends the current source's setpoint at ``rate_hz`` on the link from its own thread.
+
+    A send later than ``stall_periods`` periods after the previous one is a stall of the stream: a source
+    that can (``pause(from_s, to_s)``, the trajectory sources) is told, so its reference resumes where the
+    stream left off (counted in ``stalls`` and ``stalled_s``).
+    """
 
     def __init__(self, link: Link, clock: Clock, alignment_getter: Callable[[], FrameAlignment], type_mask: int,
                  rate_hz: float = 20.0,
-                 keep_intervals: int = 20000, realtime_priority: int = 0):
+                 keep_intervals: int = 20000, realtime_priority: int = 0, stall_periods: float = 2.5):
         self._link = link
         self._clock = clock
         self._alignment = alignment_getter
         self._mask = type_mask
         self.period_s = 1.0 / rate_hz
+        self.stall_s = stall_periods * self.period_s
+        self.stalls = 0
+        self.stalled_s = 0.0
         self._source: Source | None = None
         self._lock = threading.Lock()
         self._stop = threading.Event()
@@ -287,7 +309,7 @@ class Streamer:
     def stats(self) -> StreamStats:
         with self._lock:
             return StreamStats(self._sent, self._schedule.missed if self._schedule else 0, self._last_sent_s,
-                               tuple(self._intervals[-self._keep:]))
+                               tuple(self._intervals[-self._keep:]), self.stalls, self.stalled_s)
 
     def streamed_for_s(self) -> float:
         return 0.0 if self.started_s is None or not self.running else self._clock.now() - self.started_s
@@ -314,6 +336,12 @@ class Streamer:
             now = clock.now()
             source = self.source
             if source is not None:
+                last = self._last_sent_s
+                pause = getattr(source, "pause", None)
+                if last is not None and now - last > self.stall_s and pause is not None:
+                    pause(last + self.period_s, now)  # the reference waits for the stream
+                    self.stalls += 1
+                    self.stalled_s += now - last - self.period_s
                 sp = source.sample(now)
                 target = self._link.target_system or 1
                 msg = to_mavlink(sp, self._alignment(), self._mask, int(now * 1000), target, 1)

@@ -125,7 +125,10 @@ class TrackingTolerances:
     stopped, while the error is still judged along the last track direction at the last speed (the vehicle
     catching up with a target that stopped). ``stuck_after_s``: a target moving faster
     than ``moving_speed_m_s`` while the vehicle moves slower than ``stuck_speed_fraction`` of it that long is
-    STUCK. ``target_mismatch_m``: the autopilot's target vs the companion's setpoint.
+    STUCK. ``target_mismatch_m``: the autopilot's target vs the nearest of the companion's setpoints of the last
+    ``target_age + target_latency_s`` (the target echoes the setpoint the autopilot had when it reported: on a
+    loaded link, or in simulated time where every wall millisecond of queueing is ``speedup`` of them, that
+    one is tenths of a second old, and at 0.9 m/s it lies 0.7 m behind the newest).
     """
 
     cross_track_max_m: float = 0.60
@@ -140,6 +143,7 @@ class TrackingTolerances:
     stuck_after_s: float = 1.5
     target_mismatch_m: float = 0.60
     target_max_age_s: float = 0.5
+    target_latency_s: float = 0.5  # the target may echo a setpoint sent this much before the target's age
 
 
 @dataclass(frozen=True)
@@ -155,6 +159,9 @@ class TrackingSample:
     target_m: Vec3 | None = None
     target_velocity_m_s: Vec3 | None = None
     target_age_s: float = math.inf
+    # the setpoints streamed over the last target_age_s + target_latency_s (N, 3), if known: the target
+    # echoes one of them (the one the autopilot had when it reported), not necessarily the newest
+    recent_setpoints_m: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -194,7 +201,12 @@ def tracking_error(sample: TrackingSample, tol: TrackingTolerances,
     vel = sample.target_velocity_m_s if fresh else sample.setpoint_velocity_m_s
     v = np.asarray(vel if vel is not None and all(math.isfinite(c) for c in vel)
                    else sample.setpoint_velocity_m_s, dtype=float)
-    mismatch = float(np.linalg.norm(ref - np.asarray(sample.setpoint_m, dtype=float))) if fresh else 0.0
+    mismatch = 0.0
+    if fresh:
+        mismatch = float(np.linalg.norm(ref - np.asarray(sample.setpoint_m, dtype=float)))
+        if sample.recent_setpoints_m is not None and len(sample.recent_setpoints_m):
+            recent = np.asarray(sample.recent_setpoints_m, dtype=float).reshape(-1, 3)
+            mismatch = min(mismatch, float(np.min(np.linalg.norm(recent - ref, axis=1))))
     e = ref - np.asarray(sample.position_m, dtype=float)  # target minus estimate
     speed = math.hypot(float(v[0]), float(v[1]))
     moving = speed >= tol.moving_speed_m_s

@@ -46,6 +46,9 @@ from .vehicle import Vehicle
 from .verify import VerifyResult, allowed_speed_m_s, dense_spline_points, verify_path, verify_speed
 
 Progress = Callable[[int, float], bool | None]
+# a speed cap (slow zone, a trading profile's clearance rule) is reached this far before it along the path:
+# the flight controller trails a commanded deceleration (mission.trajectory.time_path, cap_lead_m)
+CAP_LEAD_M = 0.3
 PATH_SPACING_M = 0.049  # the JSON path is <= 0.05 m apart even after rounding to 0.1 mm
 
 
@@ -268,7 +271,7 @@ def _plan_once(room_map: RoomMap, start_m: FloatArray, goal_m: FloatArray, confi
         polished = polish_path(room_map, start_m, goal_m, wp, profile, field_, weights, check)
         wp, points, check, rounds = polished.waypoints_m, polished.points_m, polished.check, polished.rounds
     trajectory = time_path(points, profile.v_max_m_s, profile.a_max_m_s2, profile.tilt_max_deg,
-                           speed_limit=speed_limit_for(room_map, profile, trade))
+                           speed_limit=speed_limit_for(room_map, profile, trade), cap_lead_m=CAP_LEAD_M)
     speed = verify_speed(room_map, trajectory, profile, trade, tolerance_m_s=1e-6)
     if not speed.ok:  # the timing honours the caps by construction; this is the independent check
         return PlanResult(room_map.name, config.algorithm, config.seed, False, check.length_m, float("inf"), wp,

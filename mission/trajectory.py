@@ -11,6 +11,9 @@ A position-dependent speed cap (``speed_limit``: the map's slow zones, the clear
 trades for speed) lowers the limit at each table point before the passes, so the vehicle has braked to
 the cap by the first point inside a slow zone; the cap is kept in the table (``speed_cap_m_s``) for the
 setpoint stream, which never feeds forward a faster velocity (:meth:`Trajectory.speed_cap_at`).
+``cap_lead_m`` moves every cap that much earlier along the path (each point takes the lowest cap of the
+next ``cap_lead_m``): a flight controller trails a commanded deceleration by a tenth of a second or more,
+and a path timed to reach 0.5 m/s exactly at a zone's edge was flown into it at 0.64-0.67 m/s.
 """
 
 from __future__ import annotations
@@ -100,10 +103,11 @@ class Trajectory:
 
 def time_path(points_m: FloatArray, v_max_m_s: float, a_max_m_s2: float, tilt_max_deg: float,
               spacing_m: float = 0.01, speed_limit: Callable[[FloatArray], FloatArray] | None = None,
-              ) -> Trajectory:
+              cap_lead_m: float = 0.0) -> Trajectory:
     """Time-parameterise a dense path (N, 3) so that it starts and ends at rest within the limits.
 
-    ``speed_limit`` maps table positions (N, 3) to a speed cap (N,) in m/s (inf: none)."""
+    ``speed_limit`` maps table positions (N, 3) to a speed cap (N,) in m/s (inf: none); ``cap_lead_m``
+    applies each cap that far before it along the path (module docstring)."""
     if v_max_m_s <= 0 or a_max_m_s2 <= 0 or not 0 < tilt_max_deg < 90:
         raise ValueError("v_max and a_max must be > 0 and tilt_max in (0, 90) deg")
     pts = _resample(np.asarray(points_m, dtype=float), spacing_m)
@@ -128,6 +132,8 @@ def time_path(points_m: FloatArray, v_max_m_s: float, a_max_m_s2: float, tilt_ma
         cap = np.asarray(speed_limit(pts), dtype=float).reshape(n)
         if np.any(cap <= 0.0) or np.any(np.isnan(cap)):
             raise ValueError("the speed cap must be > 0 along the whole path")
+        if cap_lead_m > 0.0 and np.any(np.isfinite(cap)):
+            cap = _lowest_ahead(cap, s, cap_lead_m)
         v_lim = np.minimum(v_lim, cap)
     v = v_lim.copy()
     v[0] = v[-1] = 0.0
@@ -164,3 +170,16 @@ def _resample(points: FloatArray, spacing_m: float) -> FloatArray:
     count = max(int(math.ceil(s[-1] / spacing_m)), 2)
     target = np.linspace(0.0, s[-1], count + 1)
     return np.stack([np.interp(target, s, points[:, i]) for i in range(3)], axis=1)
+
+
+def _lowest_ahead(values: FloatArray, s_m: FloatArray, lead_m: float) -> FloatArray:
+    """At each table point the lowest of ``values`` from there to ``lead_m`` further along (arc length
+    ``s_m``, ascending): a cap that starts ``lead_m`` early."""
+    end = np.searchsorted(s_m, s_m + lead_m, side="right")  # one past the last point within the lead
+    out = values.copy()
+    width = int(np.max(end - np.arange(len(s_m))))
+    for k in range(1, width):  # about lead / spacing shifted copies (30 for 0.3 m at 1 cm)
+        j = np.minimum(np.arange(len(s_m)) + k, len(s_m) - 1)
+        within = np.arange(len(s_m)) + k < end
+        out = np.where(within, np.minimum(out, values[j]), out)
+    return out

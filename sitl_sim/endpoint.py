@@ -314,6 +314,11 @@ class UdpEndpoint:
         self.speedup = speedup
         self.frame_s = frame_s
         self.stats_interval_s = stats_interval_s
+        # A loaded host makes the loop fall behind. Up to this much simulated time is caught up (stepped
+        # without waiting); beyond it the backlog is dropped and simulated time simply ran slower. It is
+        # small on purpose: a catch-up is a burst of simulated time in which no setpoint can arrive, so the
+        # vehicle holds a stale one; at --speedup 10 the former 0.5 s held it for half a second of flight.
+        self.max_catch_up_s = 0.1
         self._stop = False
         peer_host = host if host not in ("0.0.0.0", "") else "127.0.0.1"
         self.peers: list[tuple[str, int]] = [(peer_host, ports.api_peer), (peer_host, ports.gcs_peer)]
@@ -384,7 +389,7 @@ class UdpEndpoint:
             while not self._stop and (duration_s is None or ep.now_s - sim0 < duration_s):
                 target = sim0 + (time.monotonic() - wall0) * self.speedup
                 if ep.now_s + self.frame_s <= target:
-                    if target - ep.now_s > 0.5:  # far behind (overloaded host): drop the backlog
+                    if target - ep.now_s > self.max_catch_up_s:  # far behind (loaded host): drop the backlog
                         wall0 = time.monotonic() - (ep.now_s - sim0) / self.speedup
                     ep.step(self.frame_s)
                     self._flush()

@@ -131,3 +131,61 @@ def test_the_velocity_feed_forward_never_exceeds_the_trajectorys_speed_cap():
     assert speed[~inside].max() == pytest.approx(1.0, abs=0.02)  # only the zone is slowed
     plain = TrajectorySource(traj, t0_s=10.0, yaw_rad=0.0)
     assert np.linalg.norm(plain.sample(t_mid).velocity_m_s) == pytest.approx(1.0)
+
+
+class StallingLink(CountingLink):
+    """Records each setpoint's position; the send number ``stall_at`` blocks for ``stall_s`` (a loaded
+    computer; in simulated time the SITL ran on meanwhile)."""
+
+    def __init__(self, clock: ManualClock, stop_after: int, holder: list, stall_at: int, stall_s: float):  # type: ignore[type-arg]
+        super().__init__(clock, stop_after, holder)
+        self.stall_at, self.stall_s = stall_at, stall_s
+        self.positions: list[tuple[float, float, float]] = []
+
+    def send(self, msg) -> bool:  # type: ignore[no-untyped-def]
+        self.positions.append((msg.x, msg.y, msg.z))
+        if len(self.times) + 1 == self.stall_at:
+            self.clock.advance(self.stall_s)
+        return super().send(msg)
+
+
+@pytest.mark.parametrize("governed", [False, True])
+def test_after_a_stall_the_reference_goes_on_from_where_the_stream_left_off(governed: bool) -> None:
+    """A 0.6 s silence of the stream at 0.5 m/s: without the pause the next setpoint would jump 0.3 m ahead of
+    the one the flight controller held; with it the step is one period's worth, and the trajectory ends 0.6 s
+    later."""
+    from companion.governed import GovernedSource
+
+    clock = ManualClock(5.0)
+    holder: list = []
+    link = StallingLink(clock, 120, holder, stall_at=40, stall_s=0.6)
+    streamer = Streamer(link, clock, lambda: FrameAlignment(), 2048, 20.0)
+    holder.append(streamer)
+    line = LineTrajectory((0.0, 0.0, 1.0), (0.0, 20.0, 1.0), 0.5, 2.0)  # at 0.5 m/s after 0.25 s
+    source = (GovernedSource(line, 5.0, 0.0) if governed else TrajectorySource(line, 5.0, 0.0))
+    streamer.start(source)
+    assert link.done.wait(10)
+    streamer.stop()
+    north = np.array([p[0] for p in link.positions])  # NED north = room y
+    steps = np.diff(north)
+    assert steps.max() <= 0.5 * 0.05 * 1.1, steps.max()  # never more than a period at 0.5 m/s
+    assert np.diff(link.times).max() == pytest.approx(0.6 + 0.05, abs=0.004)  # the stall did happen
+    stats = streamer.stats()
+    assert stats.stalls == 1 and stats.stalled_s == pytest.approx(0.6, abs=0.004)
+    # the trajectory waited: at the end it is 0.6 s of travel (0.3 m) behind the unpaused schedule
+    unpaused = float(line.sample(link.times[-1] - 5.0).position_m[1])
+    assert north[-1] == pytest.approx(unpaused - 0.3, abs=0.03)
+
+
+def test_a_pause_takes_back_what_another_reader_advanced_into_the_silence() -> None:
+    from companion.governed import GovernedSource
+
+    line = LineTrajectory((0.0, 0.0, 1.0), (0.0, 20.0, 1.0), 0.5, 2.0)
+    source = GovernedSource(line, 0.0, 0.0)
+    before = source.reference(2.0)[0][1]
+    source.reference(2.4)  # the mission thread read the reference during the stream's silence
+    source.pause(2.0, 2.6)
+    assert source.reference(2.6)[0][1] == pytest.approx(before, abs=1e-6)
+    plain = TrajectorySource(line, 0.0, 0.0)
+    plain.pause(-3.0, 0.5)  # only the part after the trajectory began counts
+    assert plain.t0_s == pytest.approx(0.5)

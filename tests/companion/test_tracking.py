@@ -4,7 +4,9 @@ that must still be caught."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
+import numpy as np
 import pytest
 
 from companion.tracking import (
@@ -126,6 +128,20 @@ def sample(t: float, pos: tuple, vel: tuple, sp: tuple, sp_vel: tuple, target: t
 def test_tracking_table(name: str, s: TrackingSample, fault: TrackingFault | None) -> None:
     _, got, _ = judge_tracking(TrackingState(), s, TTOL)
     assert got is fault, name
+
+
+def test_a_target_that_echoes_an_older_setpoint_is_no_mismatch_one_beside_the_path_is() -> None:
+    """A loaded link delivers POSITION_TARGET_LOCAL_NED for a setpoint streamed 0.8 s ago: at 0.9 m/s it lies
+    0.72 m behind the newest setpoint, beyond the 0.6 m mismatch, yet on what the companion asked for.
+    A target 0.8 m beside the path matches nothing streamed: a mismatch, recent setpoints or not."""
+    recent = np.array([(2.0 - 0.9 * t, 0.0, 1.0) for t in np.linspace(0.0, 1.0, 11)])  # the last second's
+    old = TrackingSample(0, (1.3, 0.0, 1.0), (0.9, 0, 0), (2.0, 0, 1), (0.9, 0, 0), (1.28, 0, 1), (0.9, 0, 0),
+                         0.1, recent)
+    assert judge_tracking(TrackingState(), old, TTOL)[1] is None
+    assert judge_tracking(TrackingState(), replace(old, recent_setpoints_m=None), TTOL)[1] is (
+        TrackingFault.TARGET_MISMATCH)  # against the newest alone it would have tripped
+    beside = replace(old, target_m=(1.28, 0.8, 1.0), position_m=(1.3, 0.8, 1.0))
+    assert judge_tracking(TrackingState(), beside, TTOL)[1] is TrackingFault.TARGET_MISMATCH
 
 
 def test_lag_tolerance_scales_with_speed() -> None:

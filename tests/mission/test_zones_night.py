@@ -83,6 +83,23 @@ def test_slow_zone_caps_the_timed_speed_pure():
     assert np.isinf(fast.speed_cap_at(1.0))
 
 
+def test_a_cap_lead_reaches_the_zone_speed_that_far_before_the_zone_and_no_earlier():
+    """The flight controller trails a commanded deceleration: with cap_lead_m 0.3 the line is at 0.3 m/s from
+    x = 1.7 m on (0.3 m before the zone), braking only before that, and back to speed once past x = 3 m."""
+    pts = np.linspace([0.0, 0.0, 1.0], [6.0, 0.0, 1.0], 601)
+
+    def cap(p):  # type: ignore[no-untyped-def]
+        return np.where((p[:, 0] >= 2.0) & (p[:, 0] <= 3.0), 0.3, np.inf)
+
+    led = time_path(pts, 1.0, 1.0, 25.0, speed_limit=cap, cap_lead_m=0.3)
+    x, v = led.position_m[:, 0], led.speed_m_s
+    assert v[(x >= 1.7) & (x <= 3.0)].max() <= 0.3 + 1e-12
+    assert v[(x > 1.6) & (x < 1.68)].max() > 0.3  # still braking just before the lead
+    assert v[x < 1.2].max() == pytest.approx(1.0)
+    assert v[(x > 3.0) & (x < 3.05)].min() == pytest.approx(0.3, abs=0.05)  # no lead at the exit
+    assert np.isinf(led.speed_cap_m_s[x < 1.69]).all() and (led.speed_cap_m_s[(x >= 1.71) & (x <= 3.0)] == 0.3).all()
+
+
 def test_the_bed_zone_slows_the_approach_to_the_bedside():
     m = APARTMENT
     r = plan_path(m, m.dock, m.places["bedside"], PlannerConfig(iterations=150, seed=3))

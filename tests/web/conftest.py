@@ -99,14 +99,23 @@ def daemon_config() -> dict[str, Any]:
 
 
 @pytest.fixture
-def daemon(tmp_path: Path, web_instance: int, daemon_config: dict[str, Any]) -> Iterator[Daemon]:
+def daemon_speedup() -> float:
+    """The SITL's speed-up for the daemon (a test module may override this fixture)."""
+    from tests.companion.e2e import SPEEDUP
+
+    return SPEEDUP
+
+
+@pytest.fixture
+def daemon(tmp_path: Path, web_instance: int, daemon_config: dict[str, Any],
+           daemon_speedup: float) -> Iterator[Daemon]:
     """SITL + `companion run` serving its page on 127.0.0.1:28000+N; stopped with SIGTERM, must exit 0."""
     from tests.companion.e2e import Flight
 
     port = WEB_PORT_BASE + web_instance
     config = {**daemon_config, "web": {"listen": f"127.0.0.1:{port}",
                                       "token_file": str(tmp_path / "state" / "web-token")}}
-    f = Flight(tmp_path, web_instance, APARTMENT, config=config).start_sitl()
+    f = Flight(tmp_path, web_instance, APARTMENT, config=config, speedup=daemon_speedup).start_sitl()
     out_path = tmp_path / "daemon.out"
     rc: int | None = None
     try:

@@ -23,7 +23,15 @@ GOTO = {"cmd": "goto", "place": "kitchen"}  # the farthest place: the attacks ha
 
 @pytest.fixture
 def daemon_config() -> dict[str, Any]:
-    return {**DAEMON_CONFIG, "mission": {"hover_s": 8.0}}
+    return {**DAEMON_CONFIG, "mission": {"hover_s": 20.0}}
+
+
+@pytest.fixture
+def daemon_speedup() -> float:
+    """The attacks, a token rotation and a flood take wall seconds (15 s on a loaded machine); the mission
+    must still be in the air after them: 2x, so outbound, hover and return last 28 s of wall time or more
+    (at 10x a loaded CI run saw the mission end before the flood did)."""
+    return 2.0
 
 
 async def attack(url: str, token: str) -> Counter[int]:
