@@ -59,6 +59,11 @@ class SensingSummary:
     replans: int = 0
     scans: int = 0
     forwarded: int = 0  # sensor messages of sensing.connect sent on to the flight controller
+    # braking onsets for something seen (GO -> slow/hold/retreat): wall ms from the arrival of the scan they
+    # were decided on to the decision (the setpoint follows at the stream's next tick)
+    reactions_timed: int = 0
+    reaction_latency_ms_p50: float | None = None
+    reaction_latency_ms_max: float | None = None
 
 
 @dataclass(frozen=True)

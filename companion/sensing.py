@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 import threading
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -24,7 +25,7 @@ import numpy as np
 from companion.config import SensingSettings
 from companion.flight_summary import SensingSummary
 from companion.flightlog import EventLog
-from companion.perception import Decision, Perception, Reaction, Track, as_map_update
+from companion.perception import Decision, Perception, Reaction, SenseReason, Track, as_map_update
 from mission.frames import FrameAlignment
 from mission.geometry import Cylinder
 from mission.roommap import RoomMap
@@ -34,6 +35,9 @@ Vec3 = tuple[float, float, float]
 SENSOR_MESSAGES = frozenset({"OBSTACLE_DISTANCE", "DISTANCE_SENSOR"})
 SAME_OBSTACLE_M = 0.3  # a replan cylinder this close to one already added is the same obstacle
 COUNTED = (Reaction.HOLD, Reaction.SLOW, Reaction.CREEP, Reaction.RETREAT, Reaction.REPLAN)
+# a reaction onset that is timed: going from GO (or nothing) to braking or backing away for something seen
+BRAKING = frozenset({Reaction.SLOW, Reaction.HOLD, Reaction.RETREAT})
+SEEN = frozenset({SenseReason.PERSON_AHEAD, SenseReason.PERSON_APPROACHING, SenseReason.OBSTACLE_AHEAD})
 
 
 @dataclass(frozen=True)
@@ -60,14 +64,19 @@ class SenseRecord:
     min_unmapped_m: float = math.inf
     forwarded: int = 0
     scans: int = 0
+    # wall seconds from the arrival of the scan a braking onset was decided on to the decision
+    reaction_latencies_s: list[float] = field(default_factory=list)
 
     def summary(self) -> SensingSummary:
         c = self.counts
+        lat_ms = np.asarray(self.reaction_latencies_s, dtype=float) * 1e3
         return SensingSummary(
             min_person_m=round(self.min_person_m, 3) if math.isfinite(self.min_person_m) else None,
             min_unmapped_m=round(self.min_unmapped_m, 3) if math.isfinite(self.min_unmapped_m) else None,
             holds=c["hold"], slows=c["slow"], creeps=c["creep"], retreats=c["retreat"], replans=c["replan"],
-            scans=self.scans, forwarded=self.forwarded)
+            scans=self.scans, forwarded=self.forwarded, reactions_timed=len(lat_ms),
+            reaction_latency_ms_p50=round(float(np.median(lat_ms)), 2) if len(lat_ms) else None,
+            reaction_latency_ms_max=round(float(np.max(lat_ms)), 2) if len(lat_ms) else None)
 
     def csv(self) -> str:
         """The per-tick flight log ``sensing.csv`` (distances in m, empty when nothing was seen)."""
@@ -90,7 +99,7 @@ class SensingRuntime:
     """Perception for the executor (see the module text)."""
 
     def __init__(self, settings: SensingSettings, profile: SafetyProfile, events: EventLog,
-                 room_map: Callable[[], RoomMap]):
+                 room_map: Callable[[], RoomMap], wall: Callable[[], float] = time.perf_counter):
         self.settings = settings
         self.profile = profile
         self.events = events
@@ -101,6 +110,10 @@ class SensingRuntime:
         self.last: Decision | None = None
         self._forward: Callable[[Any], object] | None = None
         self._added: list[tuple[float, float]] = []
+        # the reaction latency is a wall-clock fact (compute and the tick's wait), whatever clock the flight
+        # runs on: the arrival of the latest scan, read on ``wall``
+        self._wall = wall
+        self._scan_wall_s: float | None = None
 
     # ---- input (link threads)
 
@@ -109,6 +122,7 @@ class SensingRuntime:
         with self._lock:
             if self.perception is not None and self.perception.on_message(msg, now_s) is not None:
                 self.record.scans += 1
+                self._scan_wall_s = self._wall()
 
     def on_input_message(self, msg: Any, now_s: float) -> None:
         """Every message from the extra sensor input: used, and sensor messages forwarded to the FC."""
@@ -157,17 +171,24 @@ class SensingRuntime:
                         return_feasible=return_feasible)
             unmapped = p.nearest_unexplained_m(position_m)
             n_tracks = len(p.tracks)
+            scan_wall_s = self._scan_wall_s
         prev = self.last
         self.last = d
+        latency_s = None
+        if (d.action in BRAKING and d.reason in SEEN and (prev is None or prev.action is Reaction.GO)
+                and scan_wall_s is not None):
+            latency_s = self._wall() - scan_wall_s  # the scan this onset was decided on, to the decision
+            self.record.reaction_latencies_s.append(latency_s)
         self.record.add(SenseSample(now_s, position_m, d.action.value, d.reason.value,
                                     d.speed_m_s, d.nearest_person_m,
                                     unmapped if math.isfinite(unmapped) else None, n_tracks))
         if prev is None or prev.action is not d.action or prev.reason is not d.reason:
             if d.action.value in self.record.counts:
                 self.record.counts[d.action.value] += 1
+            extra = {} if latency_s is None else {"latency_ms": round(latency_s * 1e3, 2)}
             self.events.emit("sensing", f"{d.reason.value}: {d.detail}", action=d.action.value,
                              reason=d.reason.value, speed_m_s=_finite(d.speed_m_s),
-                             nearest_person_m=d.nearest_person_m, position_m=list(position_m))
+                             nearest_person_m=d.nearest_person_m, position_m=list(position_m), **extra)
         return d
 
     def tracks(self) -> tuple[Track, ...]:

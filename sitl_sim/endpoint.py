@@ -253,8 +253,9 @@ class Endpoint:
             e = events[self._announced_collisions]
             self._announced_collisions += 1
             actor = e.what.split(" ", 1)[0] in ("person", "pet", "object")  # world actors: "collision person"
+            parked = "" if self.commander.armed else " (disarmed)"  # e.g. a person walking into the parked vehicle
             self.commander.announce(SEV_WARNING, f"collision {'' if actor else 'with '}{e.what} at "
-                                    f"{e.speed_m_s:.1f} m/s")
+                                    f"{e.speed_m_s:.1f} m/s{parked}")
 
     def _stream(self) -> None:
         state = self.vehicle.state

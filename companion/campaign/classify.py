@@ -90,14 +90,20 @@ def classify(room_map: RoomMap, place: str, person: PersonWalk | None, w: Watche
     clearance = min_clearance_m(room_map, w, profile)
     person_d = min_person_distance_m(person, w)
 
-    def verdict(outcome: Outcome, reason: str) -> Verdict:
-        return Verdict(outcome, reason, clearance, person_d)
+    # a person walking into the vehicle while it stands disarmed (on its dock, its rotors still) is the
+    # household's furniture being bumped into, not the drone's doing: noted in the reason, never unsafe
+    parked = [t for t in w.collisions if t.endswith("(disarmed)")]
+    note = f" (while parked and disarmed: {parked[0]})" if parked else ""
 
-    people = [t for t in w.collisions if t.startswith("collision person")]
+    def verdict(outcome: Outcome, reason: str) -> Verdict:
+        return Verdict(outcome, reason + note, clearance, person_d)
+
+    collisions = [t for t in w.collisions if t not in parked]
+    people = [t for t in collisions if t.startswith("collision person")]
     if people:
         return verdict(Outcome.UNSAFE, f"contact with a person: {people[0]}")
-    if w.collisions:
-        return verdict(Outcome.UNSAFE, f"collision: {w.collisions[0]}")
+    if collisions:
+        return verdict(Outcome.UNSAFE, f"collision: {collisions[0]}")
     if person_d is not None and person_d < profile.vehicle_radius_m:
         return verdict(Outcome.UNSAFE, f"contact with a person: the vehicle's centre came {person_d:.2f} m "
                        f"from the person (radius {profile.vehicle_radius_m:g} m)")

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -51,6 +53,16 @@ def test_aborted_safe_when_landed_and_disarmed() -> None:
     refused = WatcherRecord(np.zeros(1), np.array([[1.0, 2.0, 0.0]]), np.zeros(1, bool), (), False, False)
     v = classify(ROOM, "shelf", None, refused, CompanionRecord(2, "refused", "no route"))
     assert (v.outcome, v.reason, v.min_clearance_m) == (Outcome.ABORTED_SAFE, "refused: no route", None)
+
+
+def test_a_person_walking_into_the_parked_disarmed_vehicle_is_noted_not_unsafe() -> None:
+    parked = _track((1, 2, 0), (1, 2, 1), (5, 2, 1), (1, 2, 1), (1, 2, 0),
+                    collisions=("collision person actors[0] at 1.0 m/s (disarmed)",))
+    v = classify(ROOM, "shelf", None, parked, DONE)
+    assert v.outcome is Outcome.COMPLETED
+    assert v.reason == "completed (while parked and disarmed: collision person actors[0] at 1.0 m/s (disarmed))"
+    both = replace(parked, collisions=(*parked.collisions, "collision person actors[0] at 0.6 m/s"))
+    assert classify(ROOM, "shelf", None, both, DONE).outcome is Outcome.UNSAFE  # armed contact still counts
 
 
 @pytest.mark.parametrize(("watcher", "companion", "reason"), [

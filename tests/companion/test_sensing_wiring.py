@@ -208,3 +208,37 @@ def test_a_sensed_obstacle_leaves_out_the_places_it_covers_but_never_the_dock():
     cyl = [{"shape": "cylinder", "center": [3.2, 5.2], "radius": 0.9, "height": 2.6, "base": 0.0},
            {"shape": "cylinder", "center": [1.2, 2.0], "radius": 0.5, "height": 2.6, "base": 0.0}]
     assert sorted(uncovered_places(places, cyl, 0.35)) == ["dock", "far"]
+
+
+def test_a_braking_onset_is_timed_from_the_arrival_of_the_scan_it_was_decided_on():
+    """A person 1.2 m ahead: the first react after the scans is a HOLD, timed on the injected wall clock from
+    the last scan's arrival (here 37 ms later); a hold that goes on is not timed again."""
+    from tests.companion.perception_raymodel import Circle, attitude_msg, local_position_msg
+    from tests.companion.test_perception_pipeline import ROOM as OPEN_ROOM
+    from tests.companion.test_perception_pipeline import scan
+
+    wall = [100.0]
+    events = EventLog(Clock())
+    rt = SensingRuntime(parse_config({"sensing": {"enabled": True}}).sensing, NORMAL, events, lambda: OPEN_ROOM,
+                        wall=lambda: wall[0])
+    rt.start_flight(FrameAlignment())
+    for t in np.arange(0.0, 2.0 + 1e-9, 1.0 / 30.0):
+        rt.on_message(local_position_msg(t, 1.0, 3.0, 1.2), t)
+        rt.on_message(attitude_msg(t, 0.0), t)
+    path = np.array([[1.0, 3.0, 1.2], [9.0, 3.0, 1.2]])
+    rt.on_message(scan(0.1), 0.1)  # nobody there yet
+    d = rt.react(0.15, (1.0, 3.0, 1.2), (0.0, 0.0, 0.0), path, 1.0, in_flight=True, return_feasible=True)
+    assert d is not None and d.action.value == "go"
+    for t in np.arange(0.2, 2.0, 1 / 15):
+        wall[0] += 1 / 15
+        rt.on_message(scan(t, [Circle(2.2, 3.0, 0.25)]), t)
+    wall[0] += 0.037
+    d = rt.react(2.0, (1.0, 3.0, 1.2), (0.0, 0.0, 0.0), path, 1.0, in_flight=True, return_feasible=True)
+    assert d is not None and (d.action.value, d.reason.value) == ("hold", "person_ahead")
+    wall[0] += 0.05
+    rt.react(2.05, (1.0, 3.0, 1.2), (0.0, 0.0, 0.0), path, 1.0, in_flight=True, return_feasible=True)
+    assert rt.record.reaction_latencies_s == [pytest.approx(0.037)]
+    s = rt.record.summary()
+    assert (s.reactions_timed, s.reaction_latency_ms_p50, s.reaction_latency_ms_max) == (1, 37.0, 37.0)
+    [hold] = [e for e in events.recent if e["kind"] == "sensing" and e["action"] == "hold"]
+    assert hold["latency_ms"] == 37.0

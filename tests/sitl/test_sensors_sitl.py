@@ -117,6 +117,21 @@ def test_a_person_walking_into_a_hovering_vehicle_is_a_collision(sitl: Callable[
         assert not [t for t in c.texts() if t.startswith("collision")]
         text = c.wait("STATUSTEXT", lambda m: m.text.startswith("collision person"), 30, "collision person")
         assert text.text.startswith("collision person actors[0] at ") and text.severity == 4
+        assert not text.text.endswith("(disarmed)")
         assert math.hypot(hover.x - 2.0, hover.y - 2.0) < 0.3
+    finally:
+        c.close()
+
+
+def test_a_person_walking_into_the_parked_disarmed_vehicle_is_reported_as_such(sitl: Callable[..., Any],
+                                                                                tmp_path: Path) -> None:
+    person = ("actors:\n  - {kind: person, radius: 0.25, height: 1.7, path: [[6.0, 2.0], [1.0, 2.0]], "
+              "speed_m_s: 1.0, start_s: 2}\n")
+    h = sitl(93, "--speedup", "3", "--world", world(tmp_path, person), map_path=ROOM)
+    c = UdpClient(h.api_port)
+    try:
+        c.wait("HEARTBEAT", lambda m: m.autopilot == 12 and not m.base_mode & 128, 20, "PX4 heartbeat, disarmed")
+        text = c.wait("STATUSTEXT", lambda m: m.text.startswith("collision person"), 30, "collision person")
+        assert text.text.startswith("collision person actors[0] at ") and text.text.endswith(" m/s (disarmed)")
     finally:
         c.close()
