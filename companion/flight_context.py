@@ -169,6 +169,17 @@ class Flight:
         clock = self.parts.clock
         clock.sleep_until(clock.now() + dt_s)
 
+    def wait_tick(self) -> None:
+        """Until the next monitoring tick, ``TICK_S`` from now, or sooner: when sensing is on, as soon as a new
+        obstacle scan has been through perception, so that a braking decision follows the scan it needs by
+        its compute, not by up to a whole tick (a 10 Hz tick alone added 0-100 ms to the reaction)."""
+        clock, rt = self.parts.clock, self.parts.sensing
+        if rt is None:
+            clock.sleep_until(clock.now() + TICK_S)
+            return
+        clock.sleep_until(clock.now() + TICK_S, rt.scan_arrived)
+        rt.scan_arrived.clear()  # the tick that follows decides on it (and on any scan that comes meanwhile)
+
     def now(self) -> float:
         return self.parts.clock.now()
 

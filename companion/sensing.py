@@ -114,6 +114,7 @@ class SensingRuntime:
         # runs on: the arrival of the latest scan, read on ``wall``
         self._wall = wall
         self._scan_wall_s: float | None = None
+        self.scan_arrived = threading.Event()  # set by every usable scan: wakes the mission thread's tick
 
     # ---- input (link threads)
 
@@ -123,6 +124,7 @@ class SensingRuntime:
             if self.perception is not None and self.perception.on_message(msg, now_s) is not None:
                 self.record.scans += 1
                 self._scan_wall_s = self._wall()
+                self.scan_arrived.set()
 
     def on_input_message(self, msg: Any, now_s: float) -> None:
         """Every message from the extra sensor input: used, and sensor messages forwarded to the FC."""

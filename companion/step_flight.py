@@ -68,7 +68,7 @@ def follow(f: Flight, source: Source, goal: Vec3, *, phase: Phase, radius_m: flo
                 if phase is Phase.LEG:
                     raise Replan(fs.Reason.TRACKING_ERROR, "did not reach the goal after the trajectory")
                 raise MissionAbort(fs.Reason.TRACKING_ERROR, fs.Action.LAND, f"{phase.value}: goal not reached")
-        f.sleep(TICK_S)
+        f.wait_tick()  # the next tick, or the next obstacle scan if sooner
 
 
 def fly_legs(f: Flight) -> None:

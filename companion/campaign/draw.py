@@ -38,8 +38,9 @@ PERSON_HEIGHT_M = (1.55, 1.9)
 @dataclass(frozen=True)
 class PersonWalk:
     """A person walking back and forth between two points (room frame x, y, metres) from ``start_s``
-    (simulated seconds since the SITL started), without pauses: the world file's actor, and the watcher's
-    own account of where the person is when it measures how close the drone came."""
+    (simulated seconds since the SITL started), without pauses (with ``loop`` False: once from a to b, then
+    standing at b): the world file's actor, and the watcher's own account of where the person is when it
+    measures how close the drone came."""
 
     a_xy_m: tuple[float, float]
     b_xy_m: tuple[float, float]
@@ -47,12 +48,15 @@ class PersonWalk:
     start_s: float
     radius_m: float
     height_m: float
+    loop: bool = True
 
     def position_xy_m(self, time_s: np.ndarray) -> np.ndarray:
         """Where the person stands at simulated times ``time_s`` (n,): (n, 2) metres."""
         a, b = np.asarray(self.a_xy_m), np.asarray(self.b_xy_m)
         length = float(np.linalg.norm(b - a))
         walked = np.clip(np.asarray(time_s, dtype=float) - self.start_s, 0.0, None) * self.speed_m_s
+        if not self.loop:
+            walked = np.minimum(walked, length)
         phase = np.mod(walked, 2.0 * length)
         along = np.where(phase <= length, phase, 2.0 * length - phase) / length
         return a + along[:, None] * (b - a)
@@ -68,7 +72,7 @@ class PersonWalk:
         """The world file's actor entry (docs/sensing-sitl.md)."""
         return {"kind": "person", "radius": self.radius_m, "height": self.height_m,
                 "path": [list(self.a_xy_m), list(self.b_xy_m)], "speed_m_s": self.speed_m_s,
-                "start_s": self.start_s, "loop": True}
+                "start_s": self.start_s, "loop": self.loop}
 
 
 @dataclass(frozen=True)

@@ -78,7 +78,7 @@ def control_socket(instance: int) -> Path:
     return folder / f"{instance}.sock"
 
 
-def _config(mission: Mission, instance: int, folder: Path) -> dict[str, Any]:
+def _config(mission: Mission, instance: int, folder: Path, sensing: bool | None = None) -> dict[str, Any]:
     cfg: dict[str, Any] = {
         "link": {"connect": f"udpin:127.0.0.1:{api_port(instance)}", "connect_timeout_s": 30},
         "control": {"socket": str(control_socket(instance))},
@@ -86,7 +86,7 @@ def _config(mission: Mission, instance: int, folder: Path) -> dict[str, Any]:
         "mission": {"hover_s": 2.0},
         "web": {"listen": None},
     }
-    if mission.person is not None:
+    if (mission.person is not None) if sensing is None else sensing:
         cfg["sensing"] = dict(SENSING)
         cfg["setpoints"] = {"yaw": "path"}  # the depth camera looks where the drone goes
     return cfg
@@ -172,20 +172,23 @@ def _companion_record(exit_code: int | None, summary_path: Path) -> CompanionRec
 
 
 def run_mission(mission: Mission, instance: int, folder: Path, speedup: float = 1.0,
-                timeout_s: float = 300.0, stop: threading.Event | None = None) -> MissionRecord:
+                timeout_s: float = 300.0, stop: threading.Event | None = None,
+                sitl_args: tuple[str, ...] = (), sensing: bool | None = None) -> MissionRecord:
     """Fly ``mission`` on SITL instance ``instance`` (its ports, above) in ``folder``; ``timeout_s`` is the
-    wall-clock limit of the companion's run; ``stop`` set ends it early (as a timeout). Returns the
-    classified record; raises RuntimeError when the SITL does not start."""
+    wall-clock limit of the companion's run; ``stop`` set ends it early (as a timeout). ``sitl_args`` go to
+    ``sitl-sim`` as they are (e.g. ``--sensor lidar360``); ``sensing`` switches the companion's sensing on
+    or off (None: on when a person walks). Returns the classified record; raises RuntimeError when the SITL
+    does not start."""
     started = time.monotonic()
     folder.mkdir(parents=True, exist_ok=True)
     kill_leftovers(folder)
     map_path = folder / "home.yaml"
     map_path.write_text(mission.home.yaml_text)
     config_path = folder / "companion.yaml"
-    config_path.write_text(yaml.safe_dump(_config(mission, instance, folder), sort_keys=False))
+    config_path.write_text(yaml.safe_dump(_config(mission, instance, folder, sensing), sort_keys=False))
     sitl_cmd = [sys.executable, "-m", "sitl_sim", "--map", str(map_path), "--instance", str(instance),
                 "--sysid", "1", "--gcs-port", str(gcs_port(instance)), "--speedup", f"{speedup:g}",
-                "--seed", str(mission.seed)]
+                "--seed", str(mission.seed), *sitl_args]
     for fault in mission.faults:
         sitl_cmd += ["--fault", fault]
     world = mission.world_yaml()

@@ -57,9 +57,11 @@ def assert_kept_clear_of_people(f, path, *, toward: bool = True):  # type: ignor
         assert a.min_surface_toward_m >= VEHICLE_CLEARANCE_M + PERSON_CLEARANCE_M, a
 
 
-# 1.0 m/s: at 1.4 m/s (apartment-crossing-fast.yaml) the loaded SITL, running behind real time, once let the
-# vehicle come to 0.75 m of the person while moving toward them (docs/sensing-companion.md)
-@pytest.mark.parametrize("dialect, world_name", [("px4", "apartment-crossing"), ("ardupilot", "apartment-crossing")])
+# 1.0 and 1.4 m/s (apartment-crossing-fast.yaml: before the trajectory waited for a stalled stream and the tick
+# woke on every scan, the 1.4 m/s walker once got to 0.75 m while the vehicle moved toward them)
+@pytest.mark.parametrize("dialect, world_name", [("px4", "apartment-crossing"), ("ardupilot", "apartment-crossing"),
+                                                 ("px4", "apartment-crossing-fast"),
+                                                 ("ardupilot", "apartment-crossing-fast")])
 def test_person_crossing_the_path_is_avoided_and_the_mission_completes(flight_factory, dialect, world_name):  # type: ignore[no-untyped-def]
     path = WORLDS / f"{world_name}.yaml"
     f = flight_factory(APARTMENT, "--world", str(path), "--sensor", "lidar360", "--dialect", dialect,

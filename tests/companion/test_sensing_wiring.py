@@ -232,6 +232,7 @@ def test_a_braking_onset_is_timed_from_the_arrival_of_the_scan_it_was_decided_on
     for t in np.arange(0.2, 2.0, 1 / 15):
         wall[0] += 1 / 15
         rt.on_message(scan(t, [Circle(2.2, 3.0, 0.25)]), t)
+    assert rt.scan_arrived.is_set()  # what wakes the mission thread's tick
     wall[0] += 0.037
     d = rt.react(2.0, (1.0, 3.0, 1.2), (0.0, 0.0, 0.0), path, 1.0, in_flight=True, return_feasible=True)
     assert d is not None and (d.action.value, d.reason.value) == ("hold", "person_ahead")
@@ -242,3 +243,24 @@ def test_a_braking_onset_is_timed_from_the_arrival_of_the_scan_it_was_decided_on
     assert (s.reactions_timed, s.reaction_latency_ms_p50, s.reaction_latency_ms_max) == (1, 37.0, 37.0)
     [hold] = [e for e in events.recent if e["kind"] == "sensing" and e["action"] == "hold"]
     assert hold["latency_ms"] == 37.0
+
+
+def test_the_mission_tick_comes_as_soon_as_a_scan_has_been_through_perception():
+    """``Flight.wait_tick``: a scan that arrived wakes the next tick at once (the event is consumed); without
+    one the tick comes TICK_S later; without sensing it is the plain 10 Hz tick."""
+    import threading
+    from types import SimpleNamespace
+
+    from companion.clock import ManualClock
+    from companion.flight_context import TICK_S, Flight
+
+    clock = ManualClock(10.0)
+    sensing = SimpleNamespace(scan_arrived=threading.Event())
+    f = SimpleNamespace(parts=SimpleNamespace(clock=clock, sensing=sensing))
+    sensing.scan_arrived.set()
+    Flight.wait_tick(f)  # type: ignore[arg-type]
+    assert clock.now() == 10.0 and not sensing.scan_arrived.is_set()
+    Flight.wait_tick(f)  # type: ignore[arg-type]
+    assert clock.now() == pytest.approx(10.0 + TICK_S)
+    Flight.wait_tick(SimpleNamespace(parts=SimpleNamespace(clock=clock, sensing=None)))  # type: ignore[arg-type]
+    assert clock.now() == pytest.approx(10.0 + 2 * TICK_S)

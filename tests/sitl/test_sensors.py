@@ -160,13 +160,13 @@ def test_suite_in_an_endpoint_sends_both_messages_at_their_rates_with_latency() 
 
 
 def test_actor_contact_is_a_collision_counted_once_per_episode() -> None:
-    # the vehicle rests at (2, 2); a pet walks through it and on, then back (loop)
+    # the vehicle rests (disarmed) at (2, 2); a pet walks through it and on, then back (loop)
     world = World(actors=(Actor(ActorKind.PET, 0.2, 0.4, ((4.0, 2.0), (0.5, 2.0)), speed_m_s=1.0, loop=True),))
     c = _piped(world, None, None)
     c.run(4.0)
     assert [e.what for e in c.ep.vehicle.collision_events] == ["pet actors[0]"]
     assert c.ep.vehicle.collision_events[0].speed_m_s == pytest.approx(1.0, abs=0.05)
-    assert "collision pet actors[0] at 1.0 m/s" in c.texts()
+    assert "collision pet actors[0] at 1.0 m/s (disarmed)" in c.texts()  # the vehicle rests, disarmed
     c.run(4.0)  # back through the vehicle: a second episode
     assert len(c.ep.vehicle.collision_events) == 2 and c.ep.stats()["collisions"] == 2
     assert c.ep.vehicle.state.collisions == 2

@@ -1,0 +1,275 @@
+"""People crossing the drone's path: random crossings on the shipped apartment, flown end to end.
+
+Each crossing is one mission (SITL + ``companion fly --clock autopilot`` + the independent watcher, the
+campaign's runner): dock -> a random place -> dock, with one person who walks once across the outbound path
+at a random point of it (25-75 % of its length), a random angle to it (45-90 degrees, either side), a random
+speed (1.0-1.4 m/s) and a random timing (reaching the crossing point 3 s before to 3 s after the drone's
+planned passage, from an estimate of when the outbound leg starts), then stands at the end of the walk
+(1.8-2.5 m from the path, in free space). Reported per crossing and in all:
+
+- contacts (the watcher's unsafe-by-person verdict; target 0) and the outcome table;
+- the least distance from the vehicle's centre to the person's surface (the watcher's own account);
+- the companion's reaction latency: wall ms from the arrival of the scan a braking onset was decided on to
+  the decision (``summary.json`` sensing.reaction_latency_ms_*; the setpoint follows at the next 20 Hz tick);
+- with ``--baseline N``: the mission-time cost of sensing when nobody interferes (N flights per place with
+  sensing on and N with it off, no person; target <= 5 %).
+
+    .venv/bin/python bench/crossings.py --crossings 200 --workers 2 [--sensor lidar360] [--speedup 1]
+        [--baseline 2] [--seed 1] [--work /tmp/crossings] [--out bench/results]
+
+Runs at ``--speedup 1`` by default: the reaction latency is a wall-clock fact and counts ``speedup`` times over
+in simulated time. Instances 170+ (ports by PX4's arithmetic, see companion/campaign/runner.py).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import tempfile
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from companion.campaign.draw import Mission, PersonWalk  # noqa: E402
+from companion.campaign.homes import Home  # noqa: E402
+from companion.campaign.runner import MissionRecord, run_mission  # noqa: E402
+from mission.planner import PlannerConfig, plan_path  # noqa: E402
+from mission.roommap import RoomMap, load_map  # noqa: E402
+
+MAP = ROOT / "config" / "rooms" / "apartment.yaml"
+INSTANCE0 = 170
+PERSON_RADIUS_M = 0.25
+PERSON_HEIGHT_M = 1.7
+# SITL start to the outbound leg's first setpoint (preflight, arming, the 1 m takeoff), simulated seconds,
+# read from the events of a few flights; the timing's +-3 s covers its spread
+OUTBOUND_STARTS_S = 14.0
+
+
+@dataclass(frozen=True)
+class Crossing:
+    index: int
+    seed: int
+    place: str
+    fraction: float  # where along the outbound path (0..1 of its length)
+    angle_deg: float  # to the path's direction there
+    speed_m_s: float
+    offset_s: float  # the person reaches the crossing point this long after the drone's planned passage
+    person: PersonWalk
+    point_xy_m: tuple[float, float]  # the crossing point
+
+
+def home_of(path: Path) -> Home:
+    text = path.read_text()
+    return Home(yaml.safe_load(text), text, load_map(path), (), 1)
+
+
+def outbound_plans(room: RoomMap) -> dict[str, Any]:
+    """One planned outbound trajectory per place (the companion plans its own; the crossing point only
+    needs to lie on the way it takes, and the planner's routes through this flat differ by centimetres)."""
+    plans = {}
+    for place in room.places:
+        if place == "dock":
+            continue
+        r = plan_path(room, room.dock, room.places[place], PlannerConfig(iterations=150, seed=3))
+        if r.feasible:
+            plans[place] = r.trajectory
+    return plans
+
+
+def _walk_free(room: RoomMap, a: np.ndarray, b: np.ndarray) -> bool:
+    """The person's walk stays in free space (never through furniture or walls) with 5 cm to spare."""
+    pts = np.linspace(a, b, 40)
+    pts3 = np.column_stack([pts, np.full(len(pts), 1.0)])
+    return bool(np.all(room.surface_distance(pts3) > PERSON_RADIUS_M + 0.05))
+
+
+def draw_crossing(index: int, seed: int, room: RoomMap, plans: dict[str, Any]) -> Crossing:
+    rng = np.random.default_rng([seed, index])
+    places = sorted(plans)
+    while True:
+        place = places[int(rng.integers(len(places)))]
+        traj = plans[place]
+        fraction = float(rng.uniform(0.25, 0.75))
+        s_target = fraction * float(traj.s_m[-1])
+        i = int(np.searchsorted(traj.s_m, s_target))
+        point = np.asarray(traj.position_m[i, :2], dtype=float)
+        tangent = np.asarray(traj.tangent[i, :2], dtype=float)
+        tangent /= max(float(np.linalg.norm(tangent)), 1e-9)
+        angle = float(rng.uniform(45.0, 90.0)) * (1 if rng.random() < 0.5 else -1)
+        a = math.radians(angle)
+        direction = np.array([tangent[0] * math.cos(a) - tangent[1] * math.sin(a),
+                              tangent[0] * math.sin(a) + tangent[1] * math.cos(a)])
+        before, after = float(rng.uniform(1.8, 2.5)), float(rng.uniform(1.8, 2.5))
+        start, end = point - before * direction, point + after * direction
+        if not _walk_free(room, start, end):
+            continue  # a walk through the sofa or a wall: draw again
+        speed = round(float(rng.uniform(1.0, 1.4)), 2)
+        offset = round(float(rng.uniform(-3.0, 3.0)), 2)
+        passage_s = OUTBOUND_STARTS_S + float(traj.time_s[i])
+        start_s = max(0.0, passage_s + offset - before / speed)
+        person = PersonWalk((round(float(start[0]), 3), round(float(start[1]), 3)),
+                            (round(float(end[0]), 3), round(float(end[1]), 3)), speed, round(start_s, 2),
+                            PERSON_RADIUS_M, PERSON_HEIGHT_M, loop=False)
+        return Crossing(index, int(rng.integers(2**31 - 1)), place, round(fraction, 3), round(angle, 1), speed,
+                        offset, person, (round(float(point[0]), 3), round(float(point[1]), 3)))
+
+
+def _latency(folder: Path) -> tuple[int, float | None, float | None]:
+    try:
+        s = json.loads((folder / "summary.json").read_text()).get("sensing") or {}
+    except (OSError, ValueError):
+        return 0, None, None
+    return int(s.get("reactions_timed") or 0), s.get("reaction_latency_ms_p50"), s.get("reaction_latency_ms_max")
+
+
+def realised_offset_s(c: Crossing, folder: Path, point_xy: np.ndarray) -> float | None:
+    """When the person reached the crossing point minus when the vehicle passed closest to it (simulated s,
+    from the watcher's track); None without an airborne track."""
+    try:
+        rows = np.loadtxt(folder / "watcher-samples.csv", delimiter=",", skiprows=1, ndmin=2)
+    except (OSError, ValueError):
+        return None
+    air = rows[(rows[:, 4] > 0) & (rows[:, 3] > 0.3)] if len(rows) else rows
+    if not len(air):
+        return None
+    k = int(np.argmin(np.hypot(air[:, 1] - point_xy[0], air[:, 2] - point_xy[1])))
+    a = np.asarray(c.person.a_xy_m)
+    at_point_s = c.person.start_s + float(np.linalg.norm(point_xy - a)) / c.person.speed_m_s
+    return round(at_point_s - float(air[k, 0]), 2)
+
+
+def fly_crossing(c: Crossing, home: Home, instance: int, out: Path, speedup: float,
+                 sitl_args: tuple[str, ...], point_xy: np.ndarray) -> dict[str, Any]:
+    mission = Mission(c.seed, home, c.place, (), c.person)
+    folder = out / f"crossing-{c.index:03d}"
+    rec: MissionRecord = run_mission(mission, instance, folder, speedup=speedup, sitl_args=sitl_args)
+    timed, p50, worst = _latency(folder)
+    return {"crossing": {k: v for k, v in asdict(c).items() if k != "person"}, "person": asdict(c.person),
+            "record": asdict(rec), "reactions_timed": timed, "latency_ms_p50": p50, "latency_ms_max": worst,
+            "realised_offset_s": realised_offset_s(c, folder, point_xy)}
+
+
+def fly_plain(place: str, k: int, home: Home, instance: int, out: Path, speedup: float, sensing: bool,
+              sitl_args: tuple[str, ...]) -> dict[str, Any]:
+    mission = Mission(1000 + k, home, place, (), None)
+    folder = out / f"baseline-{place}-{'sensing' if sensing else 'plain'}-{k}"
+    rec = run_mission(mission, instance, folder, speedup=speedup, sitl_args=sitl_args, sensing=sensing)
+    return {"place": place, "sensing": sensing, "k": k, "record": asdict(rec)}
+
+
+def run_pool(jobs: list[Any], workers: int) -> list[dict[str, Any]]:
+    """Each job is ``fn(instance)``; worker w flies on instance INSTANCE0 + w, one mission at a time."""
+    from queue import Queue
+
+    free: Queue[int] = Queue()
+    for w in range(workers):
+        free.put(INSTANCE0 + w)
+
+    def one(job: Any) -> dict[str, Any]:
+        instance = free.get()
+        try:
+            return dict(job(instance))
+        finally:
+            free.put(instance)
+
+    done: list[dict[str, Any]] = []
+    with ThreadPoolExecutor(workers) as pool:
+        for i, result in enumerate(pool.map(one, jobs)):
+            done.append(result)
+            print(f"  {i + 1}/{len(jobs)}", flush=True)
+    return done
+
+
+def report(crossings: list[dict[str, Any]], baseline: list[dict[str, Any]], args: argparse.Namespace,
+           wall_s: float) -> str:
+    outcomes: dict[str, int] = {}
+    for r in crossings:
+        outcomes[r["record"]["outcome"]] = outcomes.get(r["record"]["outcome"], 0) + 1
+    contacts = [r for r in crossings if r["record"]["outcome"] == "unsafe" and "person" in r["record"]["reason"]]
+    dists = np.array([r["record"]["min_person_distance_m"] for r in crossings
+                      if r["record"]["min_person_distance_m"] is not None], dtype=float)
+    lat_max = np.array([r["latency_ms_max"] for r in crossings if r["latency_ms_max"] is not None], dtype=float)
+    lat_p50 = np.array([r["latency_ms_p50"] for r in crossings if r["latency_ms_p50"] is not None], dtype=float)
+    lines = [f"crossings: {len(crossings)} on {MAP.stem} (sensor {args.sensor}, speedup {args.speedup:g}, "
+             f"seed {args.seed}), {wall_s / 60:.1f} min wall",
+             "outcomes: " + ", ".join(f"{k} {v}" for k, v in sorted(outcomes.items())),
+             f"contacts with the person: {len(contacts)}"]
+    for r in contacts:
+        lines.append(f"  crossing {r['crossing']['index']}: {r['record']['reason']} ({r['record']['folder']})")
+    if len(dists):
+        q = np.percentile(dists, [0, 5, 25, 50])
+        lines.append(f"least distance, vehicle centre to the person's surface (m): min {q[0]:.2f}, p5 {q[1]:.2f}, "
+                     f"p25 {q[2]:.2f}, median {q[3]:.2f} (n {len(dists)})")
+    offs = np.array([r["realised_offset_s"] for r in crossings if r.get("realised_offset_s") is not None])
+    if len(offs):
+        q = np.percentile(offs, [5, 50, 95])
+        lines.append(f"timing as flown (person at the crossing point minus the vehicle's closest passage, s): "
+                     f"p5 {q[0]:+.1f}, median {q[1]:+.1f}, p95 {q[2]:+.1f}; within +-2 s: "
+                     f"{int(np.sum(np.abs(offs) <= 2.0))} of {len(offs)}")
+    if len(lat_max):
+        lines.append(f"reaction latency (scan arrival to braking decision, wall ms) over {len(lat_max)} crossings "
+                     f"with a braking onset: median of medians {np.median(lat_p50):.1f}, p95 of maxima "
+                     f"{np.percentile(lat_max, 95):.1f}, worst {lat_max.max():.1f}")
+    if baseline:
+        for place in sorted({b["place"] for b in baseline}):
+            on = [b["record"]["duration_s"] for b in baseline if b["place"] == place and b["sensing"]
+                  and b["record"]["outcome"] == "completed"]
+            off = [b["record"]["duration_s"] for b in baseline if b["place"] == place and not b["sensing"]
+                   and b["record"]["outcome"] == "completed"]
+            if on and off:
+                lines.append(f"nobody there, {place}: {np.mean(on):.2f} s with sensing, {np.mean(off):.2f} s "
+                             f"without ({100 * (np.mean(on) / np.mean(off) - 1):+.1f} %, n {len(on)}/{len(off)})")
+            else:
+                lines.append(f"nobody there, {place}: not all flights completed ({len(on)} with, {len(off)} without)")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
+    p.add_argument("--crossings", type=int, default=200)
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--speedup", type=float, default=1.0)
+    p.add_argument("--sensor", choices=("depth", "lidar360"), default="depth")
+    p.add_argument("--baseline", type=int, default=0, help="flights per place with and without sensing, nobody there")
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--work", type=Path, default=Path(tempfile.gettempdir()) / "crossings",
+                   help="the missions' folders (logs, tracks)")
+    p.add_argument("--out", type=Path, default=ROOT / "bench" / "results", help="where the report goes")
+    args = p.parse_args(argv)
+    args.work.mkdir(parents=True, exist_ok=True)
+    args.out.mkdir(parents=True, exist_ok=True)
+    home = home_of(MAP)
+    plans = outbound_plans(home.room_map)
+    sitl_args = () if args.sensor == "depth" else ("--sensor", args.sensor)
+    drawn = [draw_crossing(i, args.seed, home.room_map, plans) for i in range(args.crossings)]
+    t0 = time.monotonic()
+    jobs: list[Any] = [lambda inst, c=c: fly_crossing(c, home, inst, args.work, args.speedup, sitl_args,
+                                                     np.asarray(c.point_xy_m))
+                       for c in drawn]
+    crossings = run_pool(jobs, args.workers)
+    base_jobs: list[Any] = [lambda inst, pl=pl, k=k, on=on: fly_plain(pl, k, home, inst, args.work, args.speedup,
+                                                                       on, sitl_args)
+                            for pl in sorted(plans) for k in range(args.baseline) for on in (True, False)]
+    baseline = run_pool(base_jobs, args.workers) if base_jobs else []
+    wall = time.monotonic() - t0
+    text = report(crossings, baseline, args, wall)
+    stem = f"crossings-{args.sensor}-s{args.seed}-n{args.crossings}"
+    (args.out / f"{stem}.json").write_text(json.dumps({"args": {k: str(v) for k, v in vars(args).items()},
+                                                         "crossings": crossings, "baseline": baseline}, indent=1))
+    (args.out / f"{stem}.txt").write_text(text)
+    print(text, end="")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
