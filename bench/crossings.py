@@ -51,8 +51,8 @@ INSTANCE0 = 170
 PERSON_RADIUS_M = 0.25
 PERSON_HEIGHT_M = 1.7
 # SITL start to the outbound leg's first setpoint (preflight, arming, the 1 m takeoff), simulated seconds,
-# read from the events of a few flights; the timing's +-3 s covers its spread
-OUTBOUND_STARTS_S = 14.0
+# measured on the watcher's track (armed at 15 s, the outbound leg about 8 s later); the +-3 s covers its spread
+OUTBOUND_STARTS_S = 23.5
 
 
 @dataclass(frozen=True)
@@ -250,7 +250,8 @@ def main(argv: list[str] | None = None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     home = home_of(MAP)
     plans = outbound_plans(home.room_map)
-    sitl_args = () if args.sensor == "depth" else ("--sensor", args.sensor)
+    # always named: without a world (the baseline flights, nobody there) the SITL's default is no sensor at all
+    sitl_args = ("--sensor", args.sensor)
     drawn = [draw_crossing(i, args.seed, home.room_map, plans) for i in range(args.crossings)]
     t0 = time.monotonic()
     jobs: list[Any] = [lambda inst, c=c: fly_crossing(c, home, inst, args.work, args.speedup, sitl_args,
