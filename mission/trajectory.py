@@ -175,11 +175,10 @@ def _resample(points: FloatArray, spacing_m: float) -> FloatArray:
 def _lowest_ahead(values: FloatArray, s_m: FloatArray, lead_m: float) -> FloatArray:
     """At each table point the lowest of ``values`` from there to ``lead_m`` further along (arc length
     ``s_m``, ascending): a cap that starts ``lead_m`` early."""
+    idx = np.arange(len(s_m))
     end = np.searchsorted(s_m, s_m + lead_m, side="right")  # one past the last point within the lead
     out = values.copy()
-    width = int(np.max(end - np.arange(len(s_m))))
-    for k in range(1, width):  # about lead / spacing shifted copies (30 for 0.3 m at 1 cm)
-        j = np.minimum(np.arange(len(s_m)) + k, len(s_m) - 1)
-        within = np.arange(len(s_m)) + k < end
-        out = np.where(within, np.minimum(out, values[j]), out)
+    for k in range(1, int(np.max(end - idx))):  # about lead / spacing shifted copies (30 for 0.3 m at 1 cm)
+        ahead = np.minimum(idx + k, len(s_m) - 1)
+        out = np.where(idx + k < end, np.minimum(out, values[ahead]), out)
     return out

@@ -315,10 +315,8 @@ class UdpEndpoint:
         self.speedup = speedup
         self.frame_s = frame_s
         self.stats_interval_s = stats_interval_s
-        # A loaded host makes the loop fall behind. Up to this much simulated time is caught up (stepped
-        # without waiting); beyond it the backlog is dropped and simulated time simply ran slower. It is
-        # small on purpose: a catch-up is a burst of simulated time in which no setpoint can arrive, so the
-        # vehicle holds a stale one; at --speedup 10 the former 0.5 s held it for half a second of flight.
+        # behind by more than this (a loaded host), the backlog is dropped: simulated time runs slower rather
+        # than in bursts where no setpoint can arrive (docs/simulated-time.md, "Stalls")
         self.max_catch_up_s = 0.1
         self._stop = False
         peer_host = host if host not in ("0.0.0.0", "") else "127.0.0.1"
