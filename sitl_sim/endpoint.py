@@ -32,6 +32,9 @@ from .handlers import handle_message
 from .link import Link
 
 log = logging.getLogger(__name__)
+# behind by more than this (a loaded host) the pacing loop drops the backlog: simulated time runs slower rather
+# than in bursts in which no setpoint can arrive (docs/simulated-time.md, "Stalls")
+MAX_CATCH_UP_S = 0.1
 
 API_BIND_PORT, API_PEER_PORT, GCS_BIND_PORT, GCS_PEER_PORT = 14580, 14540, 18570, 14550
 SEV_WARNING, SEV_NOTICE = 4, 5
@@ -315,9 +318,6 @@ class UdpEndpoint:
         self.speedup = speedup
         self.frame_s = frame_s
         self.stats_interval_s = stats_interval_s
-        # behind by more than this (a loaded host), the backlog is dropped: simulated time runs slower rather
-        # than in bursts where no setpoint can arrive (docs/simulated-time.md, "Stalls")
-        self.max_catch_up_s = 0.1
         self._stop = False
         peer_host = host if host not in ("0.0.0.0", "") else "127.0.0.1"
         self.peers: list[tuple[str, int]] = [(peer_host, ports.api_peer), (peer_host, ports.gcs_peer)]
@@ -388,7 +388,7 @@ class UdpEndpoint:
             while not self._stop and (duration_s is None or ep.now_s - sim0 < duration_s):
                 target = sim0 + (time.monotonic() - wall0) * self.speedup
                 if ep.now_s + self.frame_s <= target:
-                    if target - ep.now_s > self.max_catch_up_s:  # far behind (loaded host): drop the backlog
+                    if target - ep.now_s > MAX_CATCH_UP_S:  # far behind (loaded host): drop the backlog
                         wall0 = time.monotonic() - (ep.now_s - sim0) / self.speedup
                     ep.step(self.frame_s)
                     self._flush()
