@@ -23,6 +23,7 @@ from typing import Any, cast
 import numpy as np
 
 from companion import failsafe as fs
+from companion import heap
 from companion.actions import VehicleActions
 from companion.clock import Clock
 from companion.commands import (
@@ -261,6 +262,7 @@ class Executor:
     def _finish(self, f: Flight, result: MissionResult, code: int, reason: str) -> Outcome:
         if not f.snapshot().armed:
             self.streamer.stop()
+        heap.release_after_flight()
         state = {MissionResult.COMPLETED: MissionState.COMPLETED, MissionResult.ABORTED: MissionState.ABORTED,
                  MissionResult.REFUSED: MissionState.FAILED}[result]
         snap = f.snapshot()

@@ -4,12 +4,14 @@ takeoff (ArduPilot GUIDED), then wait until the takeoff is done as the autopilot
 
 from __future__ import annotations
 
+import logging
 import math
 from dataclasses import replace
 
 import numpy as np
 
 from companion import failsafe as fs
+from companion import heap
 from companion.failsafe_supervisor import Phase
 from companion.flight_context import TICK_S, Flight, MissionAbort
 from companion.mission_state import MissionState
@@ -17,6 +19,8 @@ from companion.setpoints import HoldSource, LineTrajectory, TrajectorySource
 from companion.step_flight import follow
 from companion.telemetry import Snapshot
 from companion.tracking import TakeoffSample, TakeoffState, TakeoffTolerances, TakeoffVerdict, judge_takeoff
+
+log = logging.getLogger(__name__)
 
 Vec3 = tuple[float, float, float]
 
@@ -33,6 +37,8 @@ def arm_and_takeoff(f: Flight) -> None:
     elif snap.yaw_room_rad is not None and math.isfinite(snap.yaw_room_rad):
         f.yaw_rad = snap.yaw_room_rad
     takeoff_to = (ground[0], ground[1], f.dock_m[2])
+    frozen = heap.freeze_for_flight()  # no full collection of the whole heap in flight (companion/heap.py)
+    log.debug("heap: %d objects frozen for the flight", frozen)
     f.set_state(MissionState.ARMING, "arming")
     if act.takeoff_with_setpoints:
         streamer.start(HoldSource(ground, f.yaw_rad))

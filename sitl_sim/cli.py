@@ -7,6 +7,7 @@ Bad arguments, a bad map or a bad signing key: one line on stderr, exit 2. Ready
 from __future__ import annotations
 
 import argparse
+import gc
 import logging
 import sys
 from typing import NoReturn
@@ -137,6 +138,8 @@ def _main(argv: list[str] | None) -> int:
                      f"{args.bind}:{ports.gcs_bind} -> {ports.gcs_peer}, system {system_id} ({args.dialect}, "
                      f"speedup {args.speedup:g}{', signed' if key else ''}){sensors}\n")
     sys.stderr.flush()
+    gc.collect()
+    gc.freeze()  # the model, world and dialects: not walked by every full collection while it runs
     udp.run(args.duration)
     logging.getLogger(__name__).info("stats %s", endpoint.stats())
     return 0

@@ -122,6 +122,9 @@ class SitlHandle:
             return None
 
 
+SITL_NICE = 4  # the SITL's nice value in the tests (see start_sitl)
+
+
 def start_sitl(tmp_path: Path, instance: int, *args: str, map_path: Path | str | None = None,
                ready_timeout_s: float = 30.0, gcs_port: int | None = None) -> SitlHandle:
     """Start the SITL on instance ``instance`` and wait (with a deadline) for its readiness line.
@@ -141,8 +144,11 @@ def start_sitl(tmp_path: Path, instance: int, *args: str, map_path: Path | str |
     tmp_path = Path(tmp_path)
     tmp_path.mkdir(parents=True, exist_ok=True)
     log_path = tmp_path / f"sitl-{instance}.log"
-    cmd = [sys.executable, "-m", "sitl_sim", "--map", str(map_path or DEFAULT_MAP), "--instance",
-           str(instance), *args]
+    # The simulator yields the CPU to the software under test (``nice``): on a loaded test host a SITL that
+    # gets less CPU runs behind real time (it never catches up more than MAX_CATCH_UP_S), which every
+    # companion on the autopilot's clock follows, instead of the companion reacting late in simulated time.
+    cmd = ["nice", "-n", str(SITL_NICE), sys.executable, "-m", "sitl_sim", "--map", str(map_path or DEFAULT_MAP),
+           "--instance", str(instance), *args]
     env = dict(os.environ)
     env["PYTHONPATH"] = str(REPO_ROOT) + os.pathsep + env.get("PYTHONPATH", "")
     log = open(log_path, "wb")  # noqa: SIM115 - closed below, the child keeps its own descriptor
