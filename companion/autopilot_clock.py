@@ -192,16 +192,23 @@ class AutopilotClock:
 
     # -- waiting ---------------------------------------------------------------------------------------
 
-    def sleep_until(self, deadline_s: float, stop: threading.Event | None = None) -> bool:
+    def sleep_until(self, deadline_s: float, stop: threading.Event | None = None,
+                    max_wall_s: float | None = None) -> bool:
         slice_s = self.config.slice_wall_s
+        give_up_wall_s = None if max_wall_s is None else self._wall() + max_wall_s
         while True:
             if stop is not None and stop.is_set():
                 return False
             with self._cond:
-                now = self._value(self._wall())
+                wall_s = self._wall()
+                now = self._value(wall_s)
                 if now >= deadline_s:
                     return True
+                if give_up_wall_s is not None and wall_s >= give_up_wall_s:
+                    return True  # held (see max_lead_s): the caller decides what to do meanwhile
                 wait_wall = min((deadline_s - now) / max(self._rate, self.config.min_rate), slice_s)
+                if give_up_wall_s is not None:
+                    wait_wall = min(wait_wall, give_up_wall_s - wall_s)
                 self._cond.wait(wait_wall)
 
 

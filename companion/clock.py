@@ -12,18 +12,30 @@ class Clock(Protocol):
         """Seconds on a monotonic time line."""
         ...
 
-    def sleep_until(self, deadline_s: float, stop: threading.Event | None = None) -> bool:
-        """Sleep until ``deadline_s``; return False early if ``stop`` got set."""
+    @property
+    def rate(self) -> float:
+        """This clock's seconds per wall-clock second (1 for the wall clock; measured for the autopilot's)."""
+        ...
+
+    def sleep_until(self, deadline_s: float, stop: threading.Event | None = None,
+                    max_wall_s: float | None = None) -> bool:
+        """Sleep until ``deadline_s``; return False early if ``stop`` got set. With ``max_wall_s``, return True
+        after at most that much wall-clock time even before the deadline (the caller re-reads ``now()``)."""
         ...
 
 
 class MonotonicClock:
     """``time.monotonic`` with absolute-deadline sleeping (no drift accumulates across periods)."""
 
+    rate = 1.0
+
     def now(self) -> float:
         return time.monotonic()
 
-    def sleep_until(self, deadline_s: float, stop: threading.Event | None = None) -> bool:
+    def sleep_until(self, deadline_s: float, stop: threading.Event | None = None,
+                    max_wall_s: float | None = None) -> bool:
+        if max_wall_s is not None:
+            deadline_s = min(deadline_s, time.monotonic() + max_wall_s)
         while True:
             remaining = deadline_s - time.monotonic()
             if remaining <= 0:
@@ -50,7 +62,11 @@ class ManualClock:
         with self._lock:
             self._t += dt_s
 
-    def sleep_until(self, deadline_s: float, stop: threading.Event | None = None) -> bool:
+    rate = 1.0
+
+    def sleep_until(self, deadline_s: float, stop: threading.Event | None = None,
+                    max_wall_s: float | None = None) -> bool:
+        """Jumps to the deadline (``max_wall_s``: no wall time passes on this clock)."""
         if stop is not None and stop.is_set():
             return False
         with self._lock:

@@ -280,7 +280,7 @@ class Executor:
                 rate_hz=self.cfg.setpoints.rate_hz, sent=sstats.sent,
                 interval_error_p50_ms=float(np.percentile(intervals, 50) * 1e3) if len(intervals) else None,
                 interval_error_p99_ms=float(np.percentile(intervals, 99) * 1e3) if len(intervals) else None,
-                stalls=sstats.stalls, stalled_s=round(sstats.stalled_s, 3)),
+                stalls=sstats.stalls, stalled_s=round(sstats.stalled_s, 3), keepalives=sstats.keepalives),
             link=LinkSummary(loss_pct=lstats.loss_pct, errors=lstats.errors, signing=lstats.signing))
         summary = f.recorder.summary(end, map_name=self.room_map.name, map_path=self.map_path,
                                      place=self.board.now.target, dialect=self.dialect.name)

@@ -37,6 +37,7 @@ class SetpointSummary:
     interval_error_p99_ms: float | None = None
     stalls: int = 0  # the stream fell silent longer than 2.5 periods and the trajectory waited (in all)
     stalled_s: float = 0.0
+    keepalives: int = 0  # the last setpoint sent again while the autopilot's clock stood still (Streamer)
 
 
 @dataclass(frozen=True)
@@ -130,7 +131,8 @@ class FlightSummary:
             "setpoints": {"rate_hz": self.setpoints.rate_hz, "sent": self.setpoints.sent,
                           "interval_error_p50_ms": self.setpoints.interval_error_p50_ms,
                           "interval_error_p99_ms": self.setpoints.interval_error_p99_ms,
-                          "stalls": self.setpoints.stalls, "stalled_s": self.setpoints.stalled_s},
+                          "stalls": self.setpoints.stalls, "stalled_s": self.setpoints.stalled_s,
+                          "keepalives": self.setpoints.keepalives},
             "link": {"loss_pct": self.link.loss_pct, "errors": self.link.errors, "signing": self.link.signing},
             "final_state": self.final_state,
             "sensing": None if self.sensing is None else asdict(self.sensing),

@@ -243,6 +243,10 @@ class StreamStats:
     intervals_s: tuple[float, ...]  # the most recent send intervals
     stalls: int = 0  # sends later than the stall threshold (the trajectory waited, see Streamer)
     stalled_s: float = 0.0  # clock time the trajectory waited for the stream, in all
+    keepalives: int = 0  # the last setpoint sent again while the clock stood still
+
+
+KEEPALIVE_MAX_RATE = 20.0  # keep-alives at most every keepalive_periods / 20 periods of wall time
 
 
 class Streamer:
@@ -251,11 +255,20 @@ class Streamer:
     A send later than ``stall_periods`` periods after the previous one is a stall of the stream: a source
     that can (``pause(from_s, to_s)``, the trajectory sources) is told, so its reference resumes where the
     stream left off (counted in ``stalls`` and ``stalled_s``).
+
+    Keep-alive. On the autopilot's clock the stream's own time can stand still while the flight controller's
+    runs on: after the companion was stopped (a loaded computer), the clock is ahead of the messages still
+    queued in the socket and waits for them (``AutopilotClock.max_lead_s``). The flight controller must hear
+    from us all the same (PX4 declares offboard loss after ``COM_OF_LOSS_T``): when ``keepalive_periods``
+    periods of wall time (at the clock's measured rate, taken within 1 and ``KEEPALIVE_MAX_RATE``) pass
+    without the next deadline coming, the last setpoint is sent again unchanged (counted in ``keepalives``).
+    On the wall clock this never happens.
     """
 
     def __init__(self, link: Link, clock: Clock, alignment_getter: Callable[[], FrameAlignment], type_mask: int,
                  rate_hz: float = 20.0,
-                 keep_intervals: int = 20000, realtime_priority: int = 0, stall_periods: float = 2.5):
+                 keep_intervals: int = 20000, realtime_priority: int = 0, stall_periods: float = 2.5,
+                 keepalive_periods: float = 2.0):
         self._link = link
         self._clock = clock
         self._alignment = alignment_getter
@@ -264,6 +277,9 @@ class Streamer:
         self.stall_s = stall_periods * self.period_s
         self.stalls = 0
         self.stalled_s = 0.0
+        self.keepalive_periods = keepalive_periods
+        self.keepalives = 0
+        self._last_msg: Any = None
         self._source: Source | None = None
         self._lock = threading.Lock()
         self._stop = threading.Event()
@@ -309,7 +325,8 @@ class Streamer:
     def stats(self) -> StreamStats:
         with self._lock:
             return StreamStats(self._sent, self._schedule.missed if self._schedule else 0, self._last_sent_s,
-                               tuple(self._intervals[-self._keep:]), self.stalls, self.stalled_s)
+                               tuple(self._intervals[-self._keep:]), self.stalls, self.stalled_s,
+                               self.keepalives)
 
     def streamed_for_s(self) -> float:
         return 0.0 if self.started_s is None or not self.running else self._clock.now() - self.started_s
@@ -346,6 +363,7 @@ class Streamer:
                 target = self._link.target_system or 1
                 msg = to_mavlink(sp, self._alignment(), self._mask, int(now * 1000), target, 1)
                 self._link.send(msg)  # a failed send is recorded by the link; the stream keeps going
+                self._last_msg = msg
                 with self._lock:
                     if self._last_sent_s is not None:
                         self._intervals.append(now - self._last_sent_s)
@@ -355,5 +373,21 @@ class Streamer:
                     self._sent += 1
                     self.last_setpoint = sp
             deadline = schedule.next_deadline(clock.now())
-            if not clock.sleep_until(deadline, self._stop):
+            if not self._sleep_until(deadline):
                 break
+
+    def _sleep_until(self, deadline_s: float) -> bool:
+        """Sleep to the next deadline, sending keep-alives while the clock stands still (see the class text);
+        False when stopped."""
+        clock = self._clock
+        while True:
+            # the clock's rate, within [1, KEEPALIVE_MAX_RATE]: its measurement means least while it stands still
+            rate = min(max(clock.rate, 1.0), KEEPALIVE_MAX_RATE)
+            keepalive_wall_s = self.keepalive_periods * self.period_s / rate
+            if not clock.sleep_until(deadline_s, self._stop, max_wall_s=keepalive_wall_s):
+                return False
+            if clock.now() >= deadline_s:
+                return True
+            if self._last_msg is not None and self.source is not None:
+                self._link.send(self._last_msg)
+                self.keepalives += 1

@@ -225,3 +225,30 @@ def test_a_sleep_ends_early_when_told_to_stop() -> None:
     stop.set()
     assert clock.sleep_until(clock.now() + 100.0, stop) is False
     assert clock.sleep_until(clock.now() - 1.0) is True
+
+
+def test_a_sleep_with_a_wall_limit_returns_while_the_clock_stands_still() -> None:
+    """Observations that keep the same stamp (a backlog, a stuck autopilot) hold the clock within max_lead_s
+    of it; a sleep toward a later deadline still hands control back after ``max_wall_s`` of wall time."""
+    clock = AutopilotClock()
+    stop = threading.Event()
+
+    def stuck_autopilot() -> None:
+        while not stop.is_set():
+            clock.observe(42.0)
+            time.sleep(0.01)
+
+    feeder = threading.Thread(target=stuck_autopilot)
+    feeder.start()
+    try:
+        while clock.observations < 5:
+            time.sleep(0.01)
+        held = clock.now() + clock.config.max_lead_s
+        t0 = time.monotonic()
+        assert clock.sleep_until(held + 1.0, max_wall_s=0.2) is True
+        waited = time.monotonic() - t0
+        assert clock.now() <= held + 1e-9  # the deadline never came: the clock stood still
+    finally:
+        stop.set()
+        feeder.join()
+    assert 0.2 <= waited < 1.0

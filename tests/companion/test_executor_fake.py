@@ -198,3 +198,23 @@ def test_map_update_validation(small_map, fast_config):  # type: ignore[no-untyp
     finally:
         link.close()
         fc.close()
+
+
+def test_the_heap_is_frozen_in_the_air_and_released_on_the_ground(small_map, fast_config):  # type: ignore[no-untyped-def]
+    """No full collection walks the imported world in flight (companion/heap.py): frozen before arming,
+    handed back to the collector once the mission is over."""
+    import gc
+
+    fc, link, ex = make(small_map, fast_config)
+    frozen_by_state: dict[str, int] = {}
+    ex.events.subscribe(lambda rec: frozen_by_state.setdefault(rec.get("state", ""), gc.get_freeze_count()))
+    try:
+        out = ex.fly("shelf", small_map.parent)
+    finally:
+        link.close()
+        fc.close()
+    assert out.result == "completed", out
+    assert frozen_by_state["preflight"] == 0
+    assert frozen_by_state["takeoff"] > 10_000  # numpy, pymavlink's dialect, the map, the plans
+    assert frozen_by_state["outbound"] > 10_000
+    assert gc.get_freeze_count() == 0

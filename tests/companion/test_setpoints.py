@@ -104,6 +104,7 @@ def test_streamer_keeps_a_steady_period_on_an_injected_clock(rate_hz):  # type: 
     intervals = np.diff(link.times)
     assert intervals == pytest.approx(np.full(len(intervals), 1.0 / rate_hz))
     assert streamer.stats().sent == 200
+    assert streamer.stats().keepalives == 0  # the clock always reached the next deadline
     assert streamer.last_setpoint is not None and streamer.last_setpoint.position_m == (1.0, 1.0, 0.0)
 
 
@@ -189,3 +190,53 @@ def test_a_pause_takes_back_what_another_reader_advanced_into_the_silence() -> N
     plain = TrajectorySource(line, 0.0, 0.0)
     plain.pause(-3.0, 0.5)  # only the part after the trajectory began counts
     assert plain.t0_s == pytest.approx(0.5)
+
+
+class StandingClock:
+    """A clock whose time stands still (the autopilot's, held while queued messages are read); its sleeps
+    take real wall time, up to ``max_wall_s``."""
+
+    rate = 1.0
+
+    def now(self) -> float:
+        return 7.0
+
+    def sleep_until(self, deadline_s: float, stop: threading.Event | None = None,
+                    max_wall_s: float | None = None) -> bool:
+        if deadline_s <= 7.0:
+            return True
+        assert max_wall_s is not None, "a sleep on a clock that stands still must be bounded"
+        return not (stop or threading.Event()).wait(max_wall_s)
+
+
+class RecordingLink:
+    target_system = 1
+
+    def __init__(self) -> None:
+        self.sent: list[tuple[float, int, float]] = []  # (wall time, time_boot_ms, north)
+
+    def send(self, msg) -> bool:  # type: ignore[no-untyped-def]
+        import time
+
+        self.sent.append((time.monotonic(), msg.time_boot_ms, msg.x))
+        return True
+
+
+def test_while_the_clock_stands_still_the_last_setpoint_is_sent_again_unchanged() -> None:
+    """The flight controller keeps hearing from us (PX4's COM_OF_LOSS_T) every two periods of wall time,
+    the same setpoint with the same stamp: the trajectory does not move on while its time does not."""
+    import time
+
+    link = RecordingLink()
+    streamer = Streamer(link, StandingClock(), lambda: FrameAlignment(), 2048, 20.0)  # type: ignore[arg-type]
+    streamer.start(TrajectorySource(LineTrajectory((0.0, 0.0, 1.0), (0.0, 5.0, 1.0), 0.5, 2.0), 6.0, 0.0))
+    deadline = time.monotonic() + 10.0
+    while len(link.sent) < 6 and time.monotonic() < deadline:
+        time.sleep(0.01)
+    streamer.stop()
+    assert len(link.sent) >= 6
+    assert {(stamp, north) for _, stamp, north in link.sent} == {(link.sent[0][1], link.sent[0][2])}
+    gaps = np.diff([w for w, _, _ in link.sent])
+    assert np.median(gaps) == pytest.approx(0.1, abs=0.05)  # 2 periods of 50 ms at rate 1
+    assert streamer.stats().keepalives >= 5
+    assert streamer.stats().sent == 1  # a keep-alive is not a new setpoint
