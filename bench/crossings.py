@@ -15,7 +15,7 @@ planned passage, from an estimate of when the outbound leg starts), then stands 
   sensing on and N with it off, no person; target <= 5 %).
 
     .venv/bin/python bench/crossings.py --crossings 200 --workers 2 [--sensor lidar360] [--speedup 1]
-        [--baseline 2] [--seed 1] [--work /tmp/crossings] [--out bench/results]
+        [--baseline 2] [--seed 1] [--only 4,8,10] [--work /tmp/crossings] [--out bench/results]
 
 Runs at ``--speedup 1`` by default: the reaction latency is a wall-clock fact and counts ``speedup`` times over
 in simulated time. Instances 170+ (ports by PX4's arithmetic, see companion/campaign/runner.py).
@@ -242,6 +242,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--sensor", choices=("depth", "lidar360"), default="depth")
     p.add_argument("--baseline", type=int, default=0, help="flights per place with and without sensing, nobody there")
     p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--only", default="", help="fly only these crossing indices of the draw (e.g. 4,8,10: a replay)")
     p.add_argument("--work", type=Path, default=Path(tempfile.gettempdir()) / "crossings",
                    help="the missions' folders (logs, tracks)")
     p.add_argument("--out", type=Path, default=ROOT / "bench" / "results", help="where the report goes")
@@ -252,7 +253,8 @@ def main(argv: list[str] | None = None) -> int:
     plans = outbound_plans(home.room_map)
     # always named: without a world (the baseline flights, nobody there) the SITL's default is no sensor at all
     sitl_args = ("--sensor", args.sensor)
-    drawn = [draw_crossing(i, args.seed, home.room_map, plans) for i in range(args.crossings)]
+    indices = [int(i) for i in args.only.split(",") if i.strip()] or list(range(args.crossings))
+    drawn = [draw_crossing(i, args.seed, home.room_map, plans) for i in indices]
     t0 = time.monotonic()
     jobs: list[Any] = [lambda inst, c=c: fly_crossing(c, home, inst, args.work, args.speedup, sitl_args,
                                                      np.asarray(c.point_xy_m))
@@ -264,7 +266,8 @@ def main(argv: list[str] | None = None) -> int:
     baseline = run_pool(base_jobs, args.workers) if base_jobs else []
     wall = time.monotonic() - t0
     text = report(crossings, baseline, args, wall)
-    stem = f"crossings-{args.sensor}-s{args.seed}-n{args.crossings}"
+    stem = (f"crossings-{args.sensor}-s{args.seed}-n{args.crossings}" if not args.only
+            else f"crossings-{args.sensor}-s{args.seed}-only-{'-'.join(map(str, indices))}")
     (args.out / f"{stem}.json").write_text(json.dumps({"args": {k: str(v) for k, v in vars(args).items()},
                                                          "crossings": crossings, "baseline": baseline}, indent=1))
     (args.out / f"{stem}.txt").write_text(text)

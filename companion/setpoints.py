@@ -13,7 +13,7 @@ import logging
 import math
 import threading
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Protocol
 
 import numpy as np
@@ -246,6 +246,8 @@ class StreamStats:
     keepalives: int = 0  # the last setpoint sent again while the clock stood still
 
 
+LOOK_AT_MAX_SPEED_M_S = 0.15  # set_look_at turns the nose only while the setpoint is this slow
+LOOK_AT_MIN_DISTANCE_M = 0.3  # ... and the point is at least this far from it
 KEEPALIVE_MAX_RATE = 20.0  # keep-alives at most every keepalive_periods / 20 periods of wall time
 
 
@@ -280,6 +282,7 @@ class Streamer:
         self.keepalive_periods = keepalive_periods
         self.keepalives = 0
         self._last_msg: Any = None
+        self._look_at_xy_m: tuple[float, float] | None = None
         self._source: Source | None = None
         self._lock = threading.Lock()
         self._stop = threading.Event()
@@ -311,6 +314,7 @@ class Streamer:
         if self.running:
             return
         self._stop.clear()
+        self.set_look_at(None)
         self.started_s = self._clock.now()
         self._thread = threading.Thread(target=self._run, name="setpoint-streamer", daemon=True)
         self._thread.start()
@@ -321,6 +325,22 @@ class Streamer:
         if self._thread is not None:
             self._thread.join(timeout=2.0)
         self._thread = None
+
+    def set_look_at(self, xy_m: tuple[float, float] | None) -> None:
+        """Turn the nose to ``xy_m`` (room frame) while the setpoint stands (nearly) still; None: the source's
+        own yaw. Sensing sets it while holding or backing away for a person, to keep them in view."""
+        with self._lock:
+            self._look_at_xy_m = xy_m
+
+    def _aimed(self, sp: RoomSetpoint) -> RoomSetpoint:
+        with self._lock:
+            look = self._look_at_xy_m
+        if look is None or math.hypot(sp.velocity_m_s[0], sp.velocity_m_s[1]) > LOOK_AT_MAX_SPEED_M_S:
+            return sp
+        dx, dy = look[0] - sp.position_m[0], look[1] - sp.position_m[1]
+        if math.hypot(dx, dy) < LOOK_AT_MIN_DISTANCE_M:
+            return sp
+        return replace(sp, yaw_rad=math.atan2(dy, dx))
 
     def stats(self) -> StreamStats:
         with self._lock:
@@ -359,7 +379,7 @@ class Streamer:
                     pause(last + self.period_s, now)  # the reference waits for the stream
                     self.stalls += 1
                     self.stalled_s += now - last - self.period_s
-                sp = source.sample(now)
+                sp = self._aimed(source.sample(now))
                 target = self._link.target_system or 1
                 msg = to_mavlink(sp, self._alignment(), self._mask, int(now * 1000), target, 1)
                 self._link.send(msg)  # a failed send is recorded by the link; the stream keeps going

@@ -27,6 +27,9 @@ def act_on_decision(f: Flight, source: Source, phase: Phase, retreating_to: tupl
     """Apply ``f.decision`` to ``source`` or raise to change course (see the module text)."""
     d = f.decision
     rt = f.parts.sensing
+    if rt is not None:
+        watch = None if d is None or f.sensing_paused else d.look_at_xy_m
+        f.parts.streamer.set_look_at(watch)  # holding or backing away for someone: keep them in view
     if d is None or rt is None or f.sensing_paused:
         return
     if d.action in SPEED_ACTIONS:

@@ -18,6 +18,9 @@ Rules, first match wins (every decision carries a :class:`SenseReason` and a hum
    vehicle goes on only when the free distance has exceeded the stopping distance at cruise speed plus
    ``resume_margin_m`` for ``resume_clear_s`` (hysteresis).
 7. No fresh data (``stale_s``) for the direction of travel: the speed is capped at ``creep_speed_m_s``.
+
+A HOLD or RETREAT also names the nearest person-like track within ``watch_range_m`` (``look_at_xy_m``), to
+which the streamer turns the nose while the setpoint stands still (:func:`_watched_person`).
 """
 
 from __future__ import annotations
@@ -111,6 +114,7 @@ class Decision:
     obstacles: tuple[Cylinder, ...] = ()  # REPLAN: extra obstacles for the planner (map form)
     free_distance_m: float = math.inf
     nearest_person_m: float | None = None  # from the vehicle centre to the nearest person-like surface
+    look_at_xy_m: tuple[float, float] | None = None  # HOLD, RETREAT: keep this person in the sensor's view
 
 
 def keepouts_for(tracks: tuple[Track, ...], time_s: float, config: SensingConfig,
@@ -210,6 +214,28 @@ def _heading_observed(sit: Situation, config: SensingConfig) -> bool:
     return scan.observes(math.atan2(q[1] - sit.position_m[1], q[0] - sit.position_m[0]))
 
 
+WATCHING = frozenset({Reaction.HOLD, Reaction.RETREAT})  # decisions that turn the nose to the nearest person
+
+
+def _watched_person(people: list[Track], x: np.ndarray, t: float, config: SensingConfig
+                    ) -> tuple[float, float] | None:
+    """Where the nearest person-like track within ``watch_range_m`` (surface) is predicted to be, if any.
+
+    A vehicle that holds or backs away for someone turns its nose to them: a forward depth camera (87 deg)
+    otherwise loses a person it waits for as soon as they are off its nose, and then does not see them start
+    to walk at it. Measured in bench/crossings.py: the vehicle held 1.65 m from a standing person 100 deg
+    off its nose, the person then walked into it, and the back-away came when they touched."""
+    best: tuple[float, tuple[float, float]] | None = None
+    if config.watch_range_m <= 0.0:
+        return None
+    for tr in people:
+        gap = _surface_m(tr, x, t, config)
+        if gap <= config.watch_range_m and (best is None or gap < best[0]):
+            p = tr.predicted_xy(t, config.coast_s)
+            best = (gap, (float(p[0]), float(p[1])))
+    return None if best is None else best[1]
+
+
 def decide(state: ReactionState, sit: Situation, config: SensingConfig, profile: SafetyProfile,
            room_map: RoomMap) -> tuple[Decision, ReactionState]:
     """One tick of the reaction rules (see the module text)."""
@@ -217,8 +243,11 @@ def decide(state: ReactionState, sit: Situation, config: SensingConfig, profile:
     people = [tr for tr in sit.tracks if tr.kind.person_like]
     nearest = min((_surface_m(tr, x, t, config) for tr in people), default=None)
 
+    watched = _watched_person(people, x, t, config)
+
     def done(d: Decision, st: ReactionState) -> tuple[Decision, ReactionState]:
-        return replace(d, nearest_person_m=nearest), st
+        look = watched if d.action in WATCHING else None
+        return replace(d, nearest_person_m=nearest, look_at_xy_m=look), st
 
     def blocked(st: ReactionState) -> ReactionState:
         return replace(st, holding=True, clear_since_s=None,

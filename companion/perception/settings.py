@@ -61,6 +61,7 @@ class SensingConfig:
     retreat_closing_m_s: float = 0.2  # a person approaching faster than this triggers a retreat
     replan_inflation_m: float = 0.1  # added to a cluster's radius (position uncertainty) when replanning
     lookahead_m: float = 8.0  # how far along the path the governor looks
+    watch_range_m: float = 3.0  # holding or backing away: the nose turns to the nearest person this close (0: off)
     sensor_forward_m: float = 0.0  # sensor position ahead of the vehicle centre, body frame
     pose_max_extrapolation_s: float = 0.2
 
@@ -131,4 +132,5 @@ _RANGES: dict[str, tuple[float, float, bool]] = {
     "replan_inflation_m": (0.0, 2.0, False),
     "sensor_forward_m": (-1.0, 1.0, False),
     "pose_max_extrapolation_s": (0.0, 2.0, False),
+    "watch_range_m": (0.0, 20.0, False),  # 0: the nose never turns to a person
 }

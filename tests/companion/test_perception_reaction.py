@@ -242,3 +242,24 @@ def test_the_confirmation_wait_counts_as_reaction_delay():
     waiting, _ = decide(ReactionState(), replace(sit, confirm_delay_s=0.2), CFG, NORMAL, ROOM)
     assert prompt.action is Reaction.SLOW and waiting.action in (Reaction.SLOW, Reaction.HOLD)
     assert waiting.speed_m_s < prompt.speed_m_s - 0.05
+
+
+def test_holding_or_backing_away_for_someone_turns_the_nose_to_them():
+    """A forward camera keeps the person it waits for in view (bench/crossings.py: a person standing 100 deg
+    off the nose, unseen, walked into the held vehicle); travelling, the nose stays on the path."""
+    standing = track(2.0, 3.6)  # on the path's keep-out, off the nose (east) by 61 deg
+    held, _ = decide(ReactionState(), situation([standing]), CFG, NORMAL, ROOM)
+    assert held.action is Reaction.HOLD
+    assert held.look_at_xy_m == pytest.approx((2.0, 3.6))
+    walker = track(2.2, 3.0, vx=-1.0, kind=ObstacleKind.PERSON)
+    backing, _ = decide(ReactionState(), situation([walker], path=None), CFG, NORMAL, ROOM)
+    assert backing.action is Reaction.RETREAT
+    assert backing.look_at_xy_m == pytest.approx(walker.predicted_xy(T, CFG.coast_s))
+    slowed, _ = decide(ReactionState(), situation([track(3.0, 3.0)]), CFG, NORMAL, ROOM)
+    assert slowed.action is Reaction.SLOW and slowed.look_at_xy_m is None
+    far, _ = decide(ReactionState(), situation([track(2.0, 3.6)], path=None), CFG, NORMAL, ROOM)
+    assert far.action is Reaction.GO and far.look_at_xy_m is None  # hovering: the place's own heading
+    off, _ = decide(ReactionState(), situation([standing]), replace(CFG, watch_range_m=0.0), NORMAL, ROOM)
+    assert off.action is Reaction.HOLD and off.look_at_xy_m is None
+    beyond, _ = decide(ReactionState(), situation([standing]), replace(CFG, watch_range_m=0.3), NORMAL, ROOM)
+    assert beyond.look_at_xy_m is None  # 0.86 m from its surface: farther than 0.3 m

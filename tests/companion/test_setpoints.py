@@ -240,3 +240,33 @@ def test_while_the_clock_stands_still_the_last_setpoint_is_sent_again_unchanged(
     assert np.median(gaps) == pytest.approx(0.1, abs=0.05)  # 2 periods of 50 ms at rate 1
     assert streamer.stats().keepalives >= 5
     assert streamer.stats().sent == 1  # a keep-alive is not a new setpoint
+
+
+class GatedLink(CountingLink):
+    """Its first send waits until ``gate`` is set: the test acts while the stream runs."""
+
+    def __init__(self, clock: ManualClock, stop_after: int, holder: list):  # type: ignore[type-arg]
+        super().__init__(clock, stop_after, holder)
+        self.gate = threading.Event()
+
+    def send(self, msg) -> bool:  # type: ignore[no-untyped-def]
+        assert self.gate.wait(10)
+        return super().send(msg)
+
+
+def test_the_nose_turns_to_a_watched_point_only_while_the_setpoint_stands_still() -> None:
+    clock = ManualClock(5.0)
+    holder: list = []
+    line = LineTrajectory((0.0, 0.0, 1.0), (20.0, 0.0, 1.0), 1.0, 100.0)  # at 1 m/s at once
+    for source, yaw in ((HoldSource((1.0, 1.0, 1.0), 0.0), math.pi / 2),  # the point is due north
+                        (TrajectorySource(line, clock.now() - 1.0, 0.0), 0.0)):  # moving: the source's yaw
+        link = GatedLink(clock, 3, holder)
+        streamer = Streamer(link, clock, lambda: FrameAlignment(), 2048, 20.0)
+        holder[:] = [streamer]
+        streamer.start(source)
+        streamer.set_look_at((1.0, 3.0))
+        link.gate.set()
+        assert link.done.wait(10)
+        streamer.stop()
+        assert streamer.last_setpoint is not None
+        assert streamer.last_setpoint.yaw_rad == pytest.approx(yaw)
