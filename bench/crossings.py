@@ -167,13 +167,13 @@ def fly_plain(place: str, k: int, home: Home, instance: int, out: Path, speedup:
     return {"place": place, "sensing": sensing, "k": k, "record": asdict(rec)}
 
 
-def run_pool(jobs: list[Any], workers: int) -> list[dict[str, Any]]:
-    """Each job is ``fn(instance)``; worker w flies on instance INSTANCE0 + w, one mission at a time."""
+def run_pool(jobs: list[Any], workers: int, instance0: int = INSTANCE0) -> list[dict[str, Any]]:
+    """Each job is ``fn(instance)``; worker w flies on instance ``instance0`` + w, one mission at a time."""
     from queue import Queue
 
     free: Queue[int] = Queue()
     for w in range(workers):
-        free.put(INSTANCE0 + w)
+        free.put(instance0 + w)
 
     def one(job: Any) -> dict[str, Any]:
         instance = free.get()
@@ -242,6 +242,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--sensor", choices=("depth", "lidar360"), default="depth")
     p.add_argument("--baseline", type=int, default=0, help="flights per place with and without sensing, nobody there")
     p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--instance0", type=int, default=INSTANCE0,
+                   help="worker w flies on SITL instance instance0 + w (two benches at once: 170 and 180)")
     p.add_argument("--only", default="", help="fly only these crossing indices of the draw (e.g. 4,8,10: a replay)")
     p.add_argument("--work", type=Path, default=Path(tempfile.gettempdir()) / "crossings",
                    help="the missions' folders (logs, tracks)")
@@ -259,11 +261,11 @@ def main(argv: list[str] | None = None) -> int:
     jobs: list[Any] = [lambda inst, c=c: fly_crossing(c, home, inst, args.work, args.speedup, sitl_args,
                                                      np.asarray(c.point_xy_m))
                        for c in drawn]
-    crossings = run_pool(jobs, args.workers)
+    crossings = run_pool(jobs, args.workers, args.instance0)
     base_jobs: list[Any] = [lambda inst, pl=pl, k=k, on=on: fly_plain(pl, k, home, inst, args.work, args.speedup,
                                                                        on, sitl_args)
                             for pl in sorted(plans) for k in range(args.baseline) for on in (True, False)]
-    baseline = run_pool(base_jobs, args.workers) if base_jobs else []
+    baseline = run_pool(base_jobs, args.workers, args.instance0) if base_jobs else []
     wall = time.monotonic() - t0
     text = report(crossings, baseline, args, wall)
     stem = (f"crossings-{args.sensor}-s{args.seed}-n{args.crossings}" if not args.only

@@ -45,14 +45,19 @@ def make(small_map: Path, cfg, dialect="px4", ground=(0.0, 0.0, -0.3), **fc_kw):
     return fc, link, ex
 
 
-@pytest.mark.parametrize("dialect", ["px4", "ardupilot"])
-def test_fake_mission_completes_and_lands_at_dock(small_map, fast_config, dialect):
-    fc, link, ex = make(small_map, fast_config, dialect)
+def fly_then_close(fc, link, ex, log_dir: Path, place: str = "shelf"):  # type: ignore[no-untyped-def]
+    """One whole mission to ``place``; the link and the fake flight controller closed whatever happens."""
     try:
-        out = ex.fly("shelf", small_map.parent)
+        return ex.fly(place, log_dir)
     finally:
         link.close()
         fc.close()
+
+
+@pytest.mark.parametrize("dialect", ["px4", "ardupilot"])
+def test_fake_mission_completes_and_lands_at_dock(small_map, fast_config, dialect):
+    fc, link, ex = make(small_map, fast_config, dialect)
+    out = fly_then_close(fc, link, ex, small_map.parent)
     assert out.result == "completed", out
     assert out.exit_code == 0
     s = out.summary
@@ -208,11 +213,7 @@ def test_the_heap_is_frozen_in_the_air_and_released_on_the_ground(small_map, fas
     fc, link, ex = make(small_map, fast_config)
     frozen_by_state: dict[str, int] = {}
     ex.events.subscribe(lambda rec: frozen_by_state.setdefault(rec.get("state", ""), gc.get_freeze_count()))
-    try:
-        out = ex.fly("shelf", small_map.parent)
-    finally:
-        link.close()
-        fc.close()
+    out = fly_then_close(fc, link, ex, small_map.parent)
     assert out.result == "completed", out
     assert frozen_by_state["preflight"] == 0
     assert frozen_by_state["takeoff"] > 10_000  # numpy, pymavlink's dialect, the map, the plans
