@@ -1,10 +1,10 @@
 """The heap held still in flight: one full collection and a freeze before arming, released after the flight.
 
 CPython's full (generation 2) collection walks every tracked object while holding the GIL. The companion
-carries about 150 000 of them once pymavlink's dialects, NumPy, SciPy and the planner are imported, and a
-full collection then takes about 0.1 s of CPU; on a loaded two-core computer that is 0.5-1 s of wall time in
-which no thread of the companion runs: no setpoint is sent and the autopilot declares offboard loss
-(``COM_OF_LOSS_T``, 1 s by default). Measured on a SITL flight under load (docs/benchmarks.md).
+carries about 140 000 of them once pymavlink's dialects, NumPy, SciPy and the planner are imported, and a
+full collection then takes about 80 ms of CPU; on a loaded two-core computer that was 330-440 ms of wall
+time (``bench/heap_pauses.py``, docs/benchmarks.md) in which no thread of the companion runs and no
+setpoint is sent (PX4 declares offboard loss after ``COM_OF_LOSS_T``, 1 s by default).
 
 :func:`freeze_for_flight` collects once on the ground (where a pause costs nothing) and moves every object
 alive then into the permanent generation (:func:`gc.freeze`), so the collections in flight walk only what
