@@ -217,23 +217,22 @@ def _heading_observed(sit: Situation, config: SensingConfig) -> bool:
 WATCHING = frozenset({Reaction.HOLD, Reaction.RETREAT})  # decisions that turn the nose to the nearest person
 
 
-def _watched_person(people: list[Track], x: np.ndarray, t: float, config: SensingConfig
+def _watched_person(gaps: list[tuple[float, Track]], t: float, config: SensingConfig
                     ) -> tuple[float, float] | None:
-    """Where the nearest person-like track within ``watch_range_m`` (surface) is predicted to be, if any.
+    """Where the nearest person-like track within ``watch_range_m`` (``gaps``: surface distance, track) is
+    predicted to be, if any.
 
     A vehicle that holds or backs away for someone turns its nose to them: a forward depth camera (87 deg)
     otherwise loses a person it waits for as soon as they are off its nose, and then does not see them start
     to walk at it. Measured in bench/crossings.py: the vehicle held 1.65 m from a standing person 100 deg
     off its nose, the person then walked into it, and the back-away came when they touched."""
-    best: tuple[float, tuple[float, float]] | None = None
-    if config.watch_range_m <= 0.0:
+    if config.watch_range_m <= 0.0 or not gaps:
         return None
-    for tr in people:
-        gap = _surface_m(tr, x, t, config)
-        if gap <= config.watch_range_m and (best is None or gap < best[0]):
-            p = tr.predicted_xy(t, config.coast_s)
-            best = (gap, (float(p[0]), float(p[1])))
-    return None if best is None else best[1]
+    gap, tr = min(gaps, key=lambda g: g[0])
+    if gap > config.watch_range_m:
+        return None
+    p = tr.predicted_xy(t, config.coast_s)
+    return (float(p[0]), float(p[1]))
 
 
 def decide(state: ReactionState, sit: Situation, config: SensingConfig, profile: SafetyProfile,
@@ -241,9 +240,9 @@ def decide(state: ReactionState, sit: Situation, config: SensingConfig, profile:
     """One tick of the reaction rules (see the module text)."""
     t, x = sit.time_s, np.asarray(sit.position_m, float)
     people = [tr for tr in sit.tracks if tr.kind.person_like]
-    nearest = min((_surface_m(tr, x, t, config) for tr in people), default=None)
-
-    watched = _watched_person(people, x, t, config)
+    gaps = [(_surface_m(tr, x, t, config), tr) for tr in people]
+    nearest = min((g for g, _ in gaps), default=None)
+    watched = _watched_person(gaps, t, config)
 
     def done(d: Decision, st: ReactionState) -> tuple[Decision, ReactionState]:
         look = watched if d.action in WATCHING else None
