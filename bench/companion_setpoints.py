@@ -1,6 +1,6 @@
 """Setpoint stream timing under load: interval error p50/p99 at 20 and 50 Hz.
 
-The real streamer (companion.setpoints.Streamer) sends SET_POSITION_TARGET_LOCAL_NED through the real
+The real streamer (companion.streamer.Streamer) sends SET_POSITION_TARGET_LOCAL_NED through the real
 link (pymavlink codec, UDP, tlog on) to a local UDP sink, while a busy-loop process keeps another core
 at 100 % (and, with --load N, N of them). Reports |interval - period| percentiles, missed ticks and the
 companion's CPU use while streaming.
@@ -27,7 +27,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from companion.clock import MonotonicClock  # noqa: E402
 from companion.link import MavLink  # noqa: E402
-from companion.setpoints import LineTrajectory, Streamer, TrajectorySource  # noqa: E402
+from companion.setpoints import LineTrajectory, TrajectorySource  # noqa: E402
+from companion.streamer import Streamer  # noqa: E402
 from companion.transport import UdpOutTransport  # noqa: E402
 from mission.frames import FrameAlignment  # noqa: E402
 

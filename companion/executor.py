@@ -52,13 +52,13 @@ from companion.mission_state import AT_REST, MissionState, StateBoard
 from companion.planning import PlanningError, plan_leg
 from companion.recorder import Ending, EnergySource, FlightRecorder
 from companion.sensing import SensingRuntime
-from companion.setpoints import Streamer
 from companion.status import MissionStatus
 from companion.step_flight import fly_legs
 from companion.step_landing import handle_abort, land_at_dock
 from companion.step_preflight import align, check_before_arming, wait_armable
 from companion.step_sensing import sensing_ready
 from companion.step_takeoff import arm_and_takeoff
+from companion.streamer import Streamer
 from companion.supervisor import Liveness
 from mission.errors import MapError
 from mission.frames import FrameAlignment

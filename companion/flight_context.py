@@ -29,8 +29,9 @@ from companion.mission_state import Leg, MissionState, StateBoard
 from companion.perception import Decision, Reaction
 from companion.recorder import FlightRecorder
 from companion.sensing import SensingRuntime
-from companion.setpoints import HoldSource, Source, Streamer
+from companion.setpoints import HoldSource, Source
 from companion.status import FailsafeStatus
+from companion.streamer import Streamer
 from companion.supervisor import Liveness
 from companion.telemetry import Snapshot
 from mission.frames import FrameAlignment

@@ -15,8 +15,8 @@ import numpy as np
 from companion.interfaces import Link, TelemetrySource
 from companion.mission_state import Board
 from companion.sensing import SensingRuntime
-from companion.setpoints import Streamer
 from companion.status import LinkStatus, MissionStatus, VehicleStatus
+from companion.streamer import Streamer
 from mission.roommap import RoomMap
 from mission.safety import SafetyProfile
 

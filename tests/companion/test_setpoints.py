@@ -10,14 +10,13 @@ import pytest
 
 from companion.clock import ManualClock
 from companion.setpoints import (
-    DeadlineSchedule,
     HoldSource,
     LineTrajectory,
     RoomSetpoint,
-    Streamer,
     TrajectorySource,
     to_mavlink,
 )
+from companion.streamer import DeadlineSchedule, Streamer
 from mission.frames import FrameAlignment
 
 
