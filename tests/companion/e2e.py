@@ -210,6 +210,12 @@ class Flight:
         self.sitl = start_sitl(self.tmp, self.instance, *self.sitl_args, map_path=self.sitl_map_path)
         return self
 
+    def daemon_command(self) -> list[str]:
+        """``companion run`` on this flight's config and map, on this flight's clock: a daemon on the wall
+        clock beside a SITL at 10x would see the vehicle react ten times too fast to its setpoints."""
+        return [sys.executable, "-m", "companion", "run", "--config", str(self.config_path), "--map",
+                self.map_path, "--clock", self.clock]
+
     def start_companion(self, to: str, *extra: str) -> Flight:
         cmd = [sys.executable, "-m", "companion", "fly", "--config", str(self.config_path), "--map",
                self.map_path, "--to", to, "--summary", str(self.summary_path), "--clock", self.clock, *extra]

@@ -8,7 +8,6 @@ import os
 import signal
 import socket
 import subprocess
-import sys
 import threading
 import time
 from collections.abc import Iterator
@@ -31,8 +30,7 @@ def running_daemon(f: Flight) -> Iterator[str]:
     stopped with SIGTERM and must exit 0 (its output is the assertion message)."""
     out_path = f.tmp / "daemon.out"
     out = open(out_path, "wb")  # noqa: SIM115 - the child keeps its own descriptor
-    proc = subprocess.Popen([sys.executable, "-m", "companion", "run", "--config", str(f.config_path), "--map",
-                             f.map_path], cwd=REPO_ROOT, env=dict(os.environ, PYTHONPATH=str(REPO_ROOT)),
+    proc = subprocess.Popen(f.daemon_command(), cwd=REPO_ROOT, env=dict(os.environ, PYTHONPATH=str(REPO_ROOT)),
                             stdout=out, stderr=subprocess.STDOUT, start_new_session=True)
     out.close()
     try:
@@ -112,7 +110,8 @@ def test_daemon_rides_out_a_flight_controller_reboot_and_flies_again(flight_fact
         refused = request(sock, {"cmd": "goto", "place": "armchair"})
         assert refused["ok"] is False and "no autopilot heartbeat" in refused["error"], refused
         assert status(sock)["state"] == "idle"
-        f.sitl = start_sitl(f.tmp / "after-reboot", f.instance, map_path=f.map_path)  # power on
+        # power on, at the same speed-up: the daemon's autopilot clock sees time_boot_ms start again near 0
+        f.sitl = start_sitl(f.tmp / "after-reboot", f.instance, *f.sitl_args, map_path=f.map_path)
         wait_until(lambda: status(sock)["link"]["connected"], 20, "the daemon to take the rebooted autopilot")
         wait_until(lambda: any("heartbeat back" in e.get("message", "") for e in events), 10,
                    "the streams re-requested")

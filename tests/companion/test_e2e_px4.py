@@ -129,7 +129,13 @@ def test_a_gust_is_caught_through_the_px4_sih_realism(flight_factory):  # type: 
     """The failsafe suite's wind gust, held 3 s, with the realism's drift and lag and the default tracking
     tolerance: the lag-tolerant judge (or the breach prediction) still catches the push, the companion
     replans and completes. (Held 2 s, in this open room the push once stayed within the 1 m tolerance with
-    nothing near to breach: then nothing should trip, and nothing did.)"""
+    nothing near to breach: then nothing should trip, and nothing did.)
+
+    The push comes once the vehicle is 1.3 m into the leg (x >= 2.5 m), so it drives the vehicle 1.5-2 m
+    south over open floor and the low coffee table. Given at the leg's start (x = 1.2 m) it drove the vehicle
+    to 0.4 m (by the estimate) from the bookshelf's face, and an estimate that wanders 0.6 m from the truth
+    then let the true vehicle touch it (CI, 17 Dec): a margin smaller than the estimate's error, which no
+    companion can keep (docs/px4-sih.md, "A GPS-grade estimate indoors")."""
     from companion.control import request
 
     f = flight_factory(GPS_ROOM, "--realism", "px4-sih", "--seed", "2", "--fault-control",
@@ -138,13 +144,15 @@ def test_a_gust_is_caught_through_the_px4_sih_realism(flight_factory):  # type: 
     f.start_companion("armchair")
     sock = str(f.tmp / "control.sock")
 
-    def outbound() -> bool:
+    def into_the_leg() -> bool:
         try:
-            return request(sock, {"cmd": "status"}, 2.0)["status"]["state"] == "outbound"
+            st = request(sock, {"cmd": "status"}, 2.0)["status"]
         except OSError:
             return False
+        here = st["vehicle"]["position_m"]
+        return st["state"] == "outbound" and here is not None and here[0] >= 2.5
 
-    wait_until(outbound, 90, "the outbound leg", period_s=0.05)
+    wait_until(into_the_leg, 120, "the vehicle 1.3 m into the outbound leg", period_s=0.05)
     f.watcher.inject_fault("gust:0,-50,0@0+3")
     rc = f.wait(170)
     trips = [e for e in f.events() if e["kind"] == "failsafe" and e.get("phase") == "leg"]

@@ -12,7 +12,6 @@ import math
 import os
 import signal
 import subprocess
-import sys
 import threading
 from collections.abc import Iterator
 from pathlib import Path
@@ -44,8 +43,7 @@ def mqtt_config(broker: Broker, tmp: Path, password: str = USERS["drone"]) -> di
 def daemon(f: Flight) -> Iterator[subprocess.Popen[bytes]]:
     """``companion run`` in its own process group; killed (SIGKILL) on the way out if still running."""
     out = open(f.tmp / "daemon.out", "wb")  # noqa: SIM115 - the child keeps its own descriptor
-    proc = subprocess.Popen([sys.executable, "-m", "companion", "run", "--config", str(f.config_path),
-                             "--map", f.map_path], cwd=REPO_ROOT, env=dict(os.environ, PYTHONPATH=str(REPO_ROOT)),
+    proc = subprocess.Popen(f.daemon_command(), cwd=REPO_ROOT, env=dict(os.environ, PYTHONPATH=str(REPO_ROOT)),
                             stdout=out, stderr=subprocess.STDOUT, start_new_session=True)
     out.close()
     try:

@@ -121,8 +121,7 @@ def daemon(tmp_path: Path, web_instance: int, daemon_config: dict[str, Any],
     try:
         with open(out_path, "wb") as out:
             # on the SITL's clock (--clock autopilot): a SITL slowed by a loaded machine flies the same mission
-            proc = subprocess.Popen([sys.executable, "-m", "companion", "run", "--config", str(f.config_path),
-                                     "--map", f.map_path, "--clock", "autopilot"], cwd=REPO_ROOT, env=_env(),
+            proc = subprocess.Popen(f.daemon_command(), cwd=REPO_ROOT, env=_env(),
                                     stdout=out, stderr=subprocess.STDOUT, start_new_session=True)
         d = Daemon(f, proc, port, out_path)
         try:
