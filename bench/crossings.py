@@ -244,18 +244,27 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--instance0", type=int, default=INSTANCE0,
                    help="worker w flies on SITL instance instance0 + w (two benches at once: 170 and 180)")
+    p.add_argument("--start", type=int, default=0,
+                   help="the first index of the draw: --crossings 100 --start 100 flies indices 100-199 (one "
+                        "half of a 200-crossing run on a second bench; --merge reports the halves together)")
     p.add_argument("--only", default="", help="fly only these crossing indices of the draw (e.g. 4,8,10: a replay)")
+    p.add_argument("--merge", type=Path, nargs="+", default=None,
+                   help="fly nothing: report the crossings of these result .json files together (wall time: "
+                        "the sum of theirs)")
     p.add_argument("--work", type=Path, default=Path(tempfile.gettempdir()) / "crossings",
                    help="the missions' folders (logs, tracks)")
     p.add_argument("--out", type=Path, default=ROOT / "bench" / "results", help="where the report goes")
     args = p.parse_args(argv)
-    args.work.mkdir(parents=True, exist_ok=True)
     args.out.mkdir(parents=True, exist_ok=True)
+    if args.merge:
+        return merge(args)
+    args.work.mkdir(parents=True, exist_ok=True)
     home = home_of(MAP)
     plans = outbound_plans(home.room_map)
     # always named: without a world (the baseline flights, nobody there) the SITL's default is no sensor at all
     sitl_args = ("--sensor", args.sensor)
-    indices = [int(i) for i in args.only.split(",") if i.strip()] or list(range(args.crossings))
+    indices = [int(i) for i in args.only.split(",") if i.strip()] or list(range(args.start,
+                                                                                args.start + args.crossings))
     drawn = [draw_crossing(i, args.seed, home.room_map, plans) for i in indices]
     t0 = time.monotonic()
     jobs: list[Any] = [lambda inst, c=c: fly_crossing(c, home, inst, args.work, args.speedup, sitl_args,
@@ -267,13 +276,44 @@ def main(argv: list[str] | None = None) -> int:
                             for pl in sorted(plans) for k in range(args.baseline) for on in (True, False)]
     baseline = run_pool(base_jobs, args.workers, args.instance0) if base_jobs else []
     wall = time.monotonic() - t0
-    text = report(crossings, baseline, args, wall)
     stem = (f"crossings-{args.sensor}-s{args.seed}-n{args.crossings}" if not args.only
             else f"crossings-{args.sensor}-s{args.seed}-only-{'-'.join(map(str, indices))}")
+    if args.start and not args.only:
+        stem += f"-from{args.start}"
+    write_result(args, stem, crossings, baseline, wall)
+    return 0
+
+
+def write_result(args: argparse.Namespace, stem: str, crossings: list[dict[str, Any]],
+                 baseline: list[dict[str, Any]], wall_s: float) -> None:
+    text = report(crossings, baseline, args, wall_s)
     (args.out / f"{stem}.json").write_text(json.dumps({"args": {k: str(v) for k, v in vars(args).items()},
-                                                         "crossings": crossings, "baseline": baseline}, indent=1))
+                                                         "wall_s": wall_s, "crossings": crossings,
+                                                         "baseline": baseline}, indent=1))
     (args.out / f"{stem}.txt").write_text(text)
     print(text, end="")
+
+
+def merge(args: argparse.Namespace) -> int:
+    """One report over the crossings of several runs of the same draw (seed, sensor and speed-up must
+    agree; an index flown twice is an error)."""
+    runs = [json.loads(path.read_text()) for path in args.merge]
+    for key in ("seed", "sensor", "speedup"):
+        values = {r["args"][key] for r in runs}
+        if len(values) != 1:
+            print(f"crossings.py: --merge: the runs differ in {key}: {sorted(values)}", file=sys.stderr)
+            return 2
+        setattr(args, key, type(getattr(args, key))(values.pop()))
+    crossings = [c for r in runs for c in r["crossings"]]
+    indices = [c["crossing"]["index"] for c in crossings]
+    if len(set(indices)) != len(indices):
+        print("crossings.py: --merge: a crossing index appears in more than one run", file=sys.stderr)
+        return 2
+    crossings.sort(key=lambda c: c["crossing"]["index"])
+    wall = sum(float(r.get("wall_s", 0.0)) for r in runs)
+    args.crossings = len(crossings)
+    write_result(args, f"crossings-{args.sensor}-s{args.seed}-n{len(crossings)}", crossings,
+                 [b for r in runs for b in r["baseline"]], wall)
     return 0
 
 
