@@ -212,6 +212,7 @@ class Executor:
         f = Flight(self.parts, FlightRecorder(self._energy()), supervisor, place_spec, origin_m=self.origin_m,
                    log_dir=log_dir, started_s=self.clock.now())
         self.flight = f
+        self.streamer.reset_stats()  # summary.json's setpoint figures are this flight's
         self.board.reset(place_spec)
         try:
             f.goal_m = vec3(self.room_map.resolve(place_spec))

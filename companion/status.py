@@ -62,6 +62,7 @@ class MissionStatus:
     failsafe: FailsafeStatus = field(default_factory=FailsafeStatus)
     message: str = ""
     sensing: str = ""  # the last sensing decision, "reason: detail" ("" when sensing is off)
+    sensing_action: str = ""  # that decision's action (companion.perception.Reaction value: go, hold, ...)
     sensor_returns_m: tuple[tuple[float, float], ...] = ()  # the last scan's returns (x, y), room frame
     people_m: tuple[tuple[float, float, float], ...] = ()  # tracked person-like obstacles (x, y, radius)
 

@@ -3,7 +3,8 @@
 Pure: a :class:`~companion.status.MissionStatus` in, one short sentence out (no numbers a household does not
 need; the battery is shown beside it). Used by the web page and the MQTT bridge, so a phone and Home
 Assistant say the same thing. A failsafe in progress wins over the mission state, because it is what the
-drone is doing now (``"Waiting: someone is in the doorway"``, ``"Battery low: landing where it is"``).
+drone is doing now (``"Battery low: landing where it is"``); then what sensing has it do (``"Waiting: someone
+is in the way"``, ``"Backing away from someone"``); then the mission state.
 """
 
 from __future__ import annotations
@@ -35,6 +36,26 @@ _UNKNOWN_VERBS = {"hold": "Waiting", "yield": "Waiting", "replan": "Finding anot
                   "disarm": "Stopping the motors"}
 
 
+# what sensing has the drone do, in flight (companion.perception: Reaction value, SenseReason value; None:
+# any reason). Slowing for an obstacle is not news (it happens by every wall); slowing for someone is.
+_SENSING_WORDS = {
+    ("hold", "person_ahead"): "Waiting: someone is in the way",
+    ("hold", "clear"): "Waiting a moment: the way is clear again",
+    ("hold", None): "Waiting: something is in the way",
+    ("retreat", None): "Backing away from someone",
+    ("slow", "person_ahead"): "Slowing down: someone is near the way",
+    ("creep", None): "Flying slowly: it cannot see ahead",
+    ("replan", None): "Finding a way around something in the way",
+    ("return_to_dock", None): "The way is blocked: coming back to the dock",
+    ("land", "sensor_timeout"): "It cannot see: landing where it is",
+    ("land", None): "The way is blocked: landing nearby",
+}
+_SENSED_STATES = frozenset({MissionState.OUTBOUND, MissionState.RETURN, MissionState.HOVER, MissionState.HOLDING})
+# the holds that are not the operator's (MissionState.HOLDING's message prefix -> words)
+_HOLD_WORDS = {"backing away": "Backing away from someone",
+               "blocked: flying to a landing spot": "The way is blocked: landing nearby"}
+
+
 def place_words(place: str | None) -> str:
     """``"armchair"`` -> ``"the armchair"``, ``"kitchen_table"`` -> ``"the kitchen table"``,
     ``"2.5,1,1.2"`` -> ``"2.5, 1, 1.2"`` (room metres), None -> ``"the place"``."""
@@ -64,6 +85,9 @@ def describe(status: MissionStatus) -> str:
     place = place_words(status.target)
     if status.failsafe.reason and state not in AT_REST:
         return _failsafe_words(status.failsafe.reason, status.failsafe.action, status.failsafe.detail)
+    sensed = _sensing_words(status, state)
+    if sensed is not None:
+        return sensed
     if state is MissionState.IDLE:
         if not status.link.connected:
             return "Not connected to the drone"
@@ -91,6 +115,20 @@ def describe(status: MissionStatus) -> str:
     if state is MissionState.ABORTED:
         return f"Stopped: {reason}" if reason else "Stopped"
     return f"Could not fly: {reason}" if reason else "Could not fly"
+
+
+def _sensing_words(status: MissionStatus, state: MissionState) -> str | None:
+    """What sensing has the drone do now, in words (None: nothing the household needs to hear)."""
+    if state is MissionState.HOLDING:
+        for prefix, words in _HOLD_WORDS.items():
+            if status.message.startswith(prefix):
+                return words
+        if status.message.startswith("operator hold"):
+            return None
+    if state not in _SENSED_STATES or not status.sensing_action:
+        return None
+    reason = status.sensing.split(":", 1)[0].strip()
+    return _SENSING_WORDS.get((status.sensing_action, reason), _SENSING_WORDS.get((status.sensing_action, None)))
 
 
 def _after_colon(message: str) -> str:

@@ -124,6 +124,9 @@ class Streamer:
             return
         self._stop.clear()
         self.set_look_at(None)
+        with self._lock:  # a new stream: the time since the last one's final send is no interval of it
+            self._last_sent_s = None
+            self._last_msg = None
         self.started_s = self._clock.now()
         self._thread = threading.Thread(target=self._run, name="setpoint-streamer", daemon=True)
         self._thread.start()
@@ -150,6 +153,18 @@ class Streamer:
         if math.hypot(dx, dy) < LOOK_AT_MIN_DISTANCE_M:
             return sp
         return replace(sp, yaw_rad=math.atan2(dy, dx))
+
+    def reset_stats(self) -> None:
+        """Start the counts and intervals of :meth:`stats` afresh: the executor does at each flight's start,
+        so a daemon's summary of its tenth flight is that flight's stream, not all ten."""
+        with self._lock:
+            self._sent = 0
+            self._intervals = []
+            if self._schedule is not None:
+                self._schedule.missed = 0
+            self.stalls = 0
+            self.stalled_s = 0.0
+            self.keepalives = 0
 
     def stats(self) -> StreamStats:
         with self._lock:

@@ -86,5 +86,6 @@ def with_sensing(status: MissionStatus, sensing: SensingRuntime) -> MissionStatu
     people = tuple((round(t.position_xy_m[0], 2), round(t.position_xy_m[1], 2), round(t.radius_m, 2))
                    for t in sensing.tracks() if t.kind.person_like)
     return replace(status, sensing="" if d is None else f"{d.reason.value}: {d.detail}",
+                   sensing_action="" if d is None else d.action.value,
                    sensor_returns_m=tuple((round(float(p[0]), 2), round(float(p[1]), 2)) for p in returns[::step]),
                    people_m=people)

@@ -7,10 +7,15 @@ from the side need the 360 degree lidar (a forward camera does not see them: see
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
 
-from tests.companion.e2e import wait_until
+from companion.control import request
+from companion.status import MissionStatus
+from companion.status_words import describe
+from tests.companion.e2e import Flight, wait_until
 from tests.companion.sensing_e2e import (
     APARTMENT,
     PERSON_CLEARANCE_M,
@@ -74,17 +79,41 @@ def test_person_crossing_the_path_is_avoided_and_the_mission_completes(flight_fa
     assert set(actions(f)) & {"slow", "hold", "retreat"}  # the person was in the way at least once
 
 
+def fly_reading_the_words(f: Flight, to: str, timeout_s: float) -> tuple[int, list[str]]:
+    """Fly to ``to`` and read the household's state line (the web page's and Home Assistant's words) from
+    the control socket's status every 0.1 s of wall time: the exit code and the lines in the order shown."""
+    f.start_companion(to)
+    assert f.proc is not None
+    sock, shown = str(f.tmp / "control.sock"), []
+    deadline = time.monotonic() + timeout_s
+    while f.proc.poll() is None:
+        assert time.monotonic() < deadline, f"companion did not finish within {timeout_s:g} s:\n{f.output()}"
+        try:
+            words = describe(MissionStatus.from_dict(request(sock, {"cmd": "status"}, 2.0)["status"]))
+        except OSError:  # the socket is not up yet, or gone as the companion exits
+            words = None
+        if words is not None and (not shown or shown[-1] != words):
+            shown.append(words)
+        time.sleep(0.1)  # the sampling period of this reader
+    return f.wait(10), shown
+
+
 @pytest.mark.slow
 def test_person_in_the_doorway_for_a_while_is_waited_for(flight_factory):  # type: ignore[no-untyped-def]
     path = WORLDS / "apartment-doorway-brief.yaml"
     f = flight_factory(APARTMENT, "--world", str(path), config=config(sensing={"blocked_timeout_s": 60.0}),
                        clock=CLOCK, speedup=SPEEDUP).start_sitl()
-    rc = f.fly("bedside", timeout_s=280)
+    rc, shown = fly_reading_the_words(f, "bedside", timeout_s=280)
     assert rc == 0, f.output()
     assert f.summary()["result"] == "completed"
     assert collisions(f) == []
     assert "hold" in actions(f)  # it waited in front of the door
     assert_kept_clear_of_people(f, path, toward=False)
+    # the household was told, in order: flying there, waiting for the person, flying there again
+    flying = "Flying to the bedside"
+    assert flying in shown and "Waiting: someone is in the way" in shown, shown
+    waited = shown.index("Waiting: someone is in the way")
+    assert flying in shown[:waited] and flying in shown[waited + 1:], shown
 
 
 def test_person_staying_in_the_doorway_sends_the_vehicle_back_to_the_dock(flight_factory):  # type: ignore[no-untyped-def]

@@ -107,6 +107,31 @@ def test_streamer_keeps_a_steady_period_on_an_injected_clock(rate_hz):  # type: 
     assert streamer.last_setpoint is not None and streamer.last_setpoint.position_m == (1.0, 1.0, 0.0)
 
 
+def test_a_second_flight_counts_only_its_own_stream():
+    """A daemon streams for one flight, stands idle for a minute and streams for the next: the second
+    flight's statistics hold its own sends and intervals, never the idle gap between the two streams."""
+    clock = ManualClock(5.0)
+    holder: list = []  # type: ignore[type-arg]
+    link = CountingLink(clock, 40, holder)
+    streamer = Streamer(link, clock, lambda: FrameAlignment(), 2048, 20.0)
+    holder.append(streamer)
+    streamer.start(HoldSource((1.0, 1.0, 0.0), 0.0))
+    assert link.done.wait(10)
+    streamer.stop()
+    assert streamer.stats().sent == 40
+    clock.advance(60.0)  # idle on the ground
+    streamer.reset_stats()  # the executor, as the next flight begins
+    link.stop_after, link.done = 40 + 25, threading.Event()
+    streamer.start(HoldSource((2.0, 1.0, 0.0), 0.0))
+    assert link.done.wait(10)
+    streamer.stop()
+    second = streamer.stats()
+    assert second.sent == 25
+    assert len(second.intervals_s) == 24  # between its own sends only
+    assert max(second.intervals_s) == pytest.approx(0.05)
+    assert second.stalls == 0 and second.missed_ticks == 0
+
+
 def test_the_velocity_feed_forward_never_exceeds_the_trajectorys_speed_cap():
     """A slow zone's cap travels with the mission trajectory; the stream clamps to it even where the
     trajectory's own velocity is faster (here a 1 m/s line whose table says 0.3 m/s between x = 2 and 3 m)."""

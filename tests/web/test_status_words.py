@@ -42,10 +42,36 @@ UP = LinkStatus(connected=True)
      "A pilot took over"),
     (MissionStatus(state="landing", failsafe=FailsafeStatus(reason="heartbeat_lost", action="land")),
      "Lost contact with the flight controller: landing where it is"),
-    # a reason this module does not know: the action's verb and the failsafe's own detail
-    (MissionStatus(state="holding", failsafe=FailsafeStatus(reason="person_in_path", action="hold",
-                                                             detail="someone is in the doorway")),
-     "Waiting: someone is in the doorway"),
+    # a reason this module does not know (a newer daemon's): the action's verb and the failsafe's own detail
+    (MissionStatus(state="holding", failsafe=FailsafeStatus(reason="some_new_reason", action="hold",
+                                                             detail="the dock is occupied")),
+     "Waiting: the dock is occupied"),
+    # what sensing has the drone do, as companion.views.with_sensing reports it
+    (MissionStatus(state="outbound", target="armchair", sensing="person_ahead: waiting: person 0.4 m ahead",
+                   sensing_action="hold"), "Waiting: someone is in the way"),
+    (MissionStatus(state="return", sensing="obstacle_ahead: waiting: obstacle 0.5 m ahead", sensing_action="hold"),
+     "Waiting: something is in the way"),
+    (MissionStatus(state="outbound", sensing="clear: waiting: clear for 0.4 s of 1.0 s", sensing_action="hold"),
+     "Waiting a moment: the way is clear again"),
+    (MissionStatus(state="outbound", sensing="person_ahead: slowing to 0.4 m/s: person 1.9 m ahead",
+                   sensing_action="slow"), "Slowing down: someone is near the way"),
+    (MissionStatus(state="outbound", target="armchair", sensing="obstacle_ahead: slowing to 0.6 m/s: obstacle "
+                   "2.0 m ahead", sensing_action="slow"), "Flying to the armchair"),  # walls slow it all the time
+    (MissionStatus(state="outbound", sensing="no_data_ahead: creeping at 0.2 m/s: no fresh sensor data for the "
+                   "direction of travel", sensing_action="creep"), "Flying slowly: it cannot see ahead"),
+    (MissionStatus(state="outbound", target="armchair", sensing="clear: clear", sensing_action="go"),
+     "Flying to the armchair"),
+    (MissionStatus(state="hover", target="armchair", sensing="person_approaching: backing away: person 0.6 m away",
+                   sensing_action="retreat"), "Backing away from someone"),
+    (MissionStatus(state="holding", message="backing away (person 0.6 m away, coming at 1.0 m/s)"),
+     "Backing away from someone"),
+    (MissionStatus(state="holding", message="blocked: flying to a landing spot (blocked for 30 s)"),
+     "The way is blocked: landing nearby"),
+    (MissionStatus(state="holding", message="operator hold: waiting for goto, land or abort",
+                   sensing="person_ahead: waiting: person 0.4 m ahead", sensing_action="hold"),
+     "Holding still: waiting for your next command"),
+    (MissionStatus(state="landing", sensing="person_ahead: waiting: person 0.4 m ahead", sensing_action="hold"),
+     "Landing"),  # on the way down it lands whatever sensing holds for
     (MissionStatus(state="holding", failsafe=FailsafeStatus(reason="sensor_timeout", action="land")),
      "Landing: sensor timeout"),
     # a failsafe left on the board after the mission ended is not the news any more
