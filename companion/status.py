@@ -53,6 +53,7 @@ class MissionStatus:
     leg: str = ""  # "outbound" | "return" | ""
     map_name: str = ""
     map_path: str = ""
+    places: tuple[str, ...] = ()  # the map's place names now (a taught place appears here at once)
     link: LinkStatus = field(default_factory=LinkStatus)
     vehicle: VehicleStatus = field(default_factory=VehicleStatus)
     setpoint_age_s: float | None = None

@@ -49,7 +49,7 @@ def mission_status(src: ViewSources, board: Board, room_map: RoomMap, map_path: 
     att = snap.attitude_rad
     return MissionStatus(
         time_s=now_s - t0_s, state=board.state.value, target=board.target, progress=board.progress,
-        leg=board.leg.value, map_name=room_map.name, map_path=map_path,
+        leg=board.leg.value, map_name=room_map.name, map_path=map_path, places=tuple(room_map.places),
         link=LinkStatus(connected=st.connected, url=src.link.url, dialect=src.dialect_name,
                         loss_pct=st.loss_pct, latency_ms=None if st.latency_s is None else st.latency_s * 1e3,
                         signing=st.signing, heartbeat_age_s=st.heartbeat_age_s),

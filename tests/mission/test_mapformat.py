@@ -12,6 +12,7 @@ import yaml
 
 from mission.errors import MapError, MapErrors
 from mission.geometry import Box
+from mission.reach import unreachable_places
 from mission.roommap import load_map, parse_map
 
 ROOMS = Path(__file__).resolve().parents[2] / "config" / "rooms"
@@ -81,9 +82,13 @@ def test_a_keep_out_zone_counts_with_its_exact_prism_and_a_slow_zone_caps_speed(
 
 
 def _problems(data, source="m.yaml"):  # type: ignore[no-untyped-def]
-    with pytest.raises(MapError) as info:
-        parse_map(data, source)
-    return [p.line for p in info.value.problems]
+    """The lines ``mission map check`` prints: every problem of the file, else every place the route search
+    cannot reach from the dock."""
+    try:
+        room_map = parse_map(data, source)
+    except MapError as err:
+        return [p.line for p in err.problems]
+    return [p.line for p in unreachable_places(room_map)]
 
 
 def _edit(path, value):  # type: ignore[no-untyped-def]
@@ -150,6 +155,77 @@ RULES = [
      "(got [1.5, 4.2, 1.5])"),
     ("duplicate name", _edit("obstacles.1.name", "sofa"),
      "m.yaml: obstacles[1].name: is already the name of obstacles[0] (got 'sofa')"),
+    # the document and its collections
+    ("key not a string", {**FLAT, 3: "three"}, "m.yaml: <top>: keys must be strings (got 3)"),
+    ("obstacle key not a string", flat(obstacles=[{**FLAT["obstacles"][0], 1: 2}, FLAT["obstacles"][1]]),
+     "m.yaml: obstacles[sofa]: keys must be strings (got 1)"),
+    ("obstacle entry not a mapping", _edit("obstacles.1", "lamp"),
+     "m.yaml: obstacles[1]: must be a mapping, not str (got 'lamp')"),
+    ("obstacle name not text", _edit("obstacles.1.name", 3), "m.yaml: obstacles[1].name: must be a string, not int (got 3)"),
+    ("obstacle yaw not a number", _edit("obstacles.0.yaw_deg", "east"),
+     "m.yaml: obstacles[sofa].yaw_deg: must be a number, not str (got 'east')"),
+    ("obstacle centre with three numbers", _edit("obstacles.0.center", [1.5, 4.2, 0.0]),
+     "m.yaml: obstacles[sofa].center: must be a list of 2 numbers (got [1.5, 4.2, 0.0])"),
+    ("walls not a list", _edit("walls", {"points": [[3.0, 0.0], [3.0, 3.0]]}),
+     "m.yaml: walls: must be a list (got {'points': [[3.0, 0.0], [3.0, 3.0]]})"),
+    ("zones not a list", _edit("zones", "none"), "m.yaml: zones: must be a list (got 'none')"),
+    ("zone entry not a mapping", _edit("zones.1", "cables"), "m.yaml: zones[1]: must be a mapping, not str (got 'cables')"),
+    ("description not text", flat(description=5), "m.yaml: description: must be a string, not int (got 5)"),
+    ("unknown room key", _edit("room.colour", "red"), "m.yaml: room.colour: unknown key; expected one of size"),
+    # walls and doors
+    ("wall base below the floor", _edit("walls.0.base", -0.1), "m.yaml: walls[hall wall].base: is below the floor (got -0.1)"),
+    ("wall with one point", _edit("walls.0.points", [[3.0, 0.0]]),
+     "m.yaml: walls[hall wall].points: must be a list of at least 2 [x, y] points (got [[3.0, 0.0]])"),
+    ("wall point not a pair", _edit("walls.0.points", [[3.0, 0.0], [3.0], [6.0, 3.0]]),
+     "m.yaml: walls[hall wall].points[1]: must be a list of 2 numbers (got [3.0])"),
+    ("wall thickness zero", _edit("walls.0.thickness", 0), "m.yaml: walls[hall wall].thickness: must be > 0 (got 0)"),
+    ("doors not a list", _edit("walls.0.doors", {"at": 1.5, "width": 0.9}),
+     "m.yaml: walls[hall wall].doors: must be a list of {at, width, height} (got {'at': 1.5, 'width': 0.9})"),
+    ("door not a mapping", _edit("walls.0.doors.1", 4.5),
+     "m.yaml: walls[hall wall].doors[1]: must be a mapping, not float (got 4.5)"),
+    ("door without width", _edit("walls.0.doors.1", {"at": 4.5}), "m.yaml: walls[hall wall].doors[1].width: is required"),
+    ("door unknown key", _edit("walls.0.doors.1.colour", "red"),
+     "m.yaml: walls[hall wall].doors[1].colour: unknown key; expected one of at, height, width"),
+    # zones
+    ("zone base below the floor", _edit("zones.1.base", -0.2), "m.yaml: zones[cables].base: is below the floor (got -0.2)"),
+    ("zone top above the ceiling", _edit("zones.1.top", 3.0),
+     "m.yaml: zones[cables].top: is above the ceiling (2.5 m) (got 3.0)"),
+    ("keep-out zone with a speed", _edit("zones.1.speed_m_s", 0.3),
+     "m.yaml: zones[cables].speed_m_s: only a slow zone has a speed (got 0.3)"),
+    ("slow zone speed zero", _edit("zones.0.speed_m_s", 0), "m.yaml: zones[by the sofa].speed_m_s: must be > 0 (got 0)"),
+    ("slow zone speed negative", _edit("zones.0.speed_m_s", -0.3),
+     "m.yaml: zones[by the sofa].speed_m_s: must be > 0 (got -0.3)"),
+    ("zone polygon on a line", _edit("zones.1.polygon", [[4.0, 0.3], [5.0, 0.3], [5.5, 0.3]]),
+     "m.yaml: zones[cables].polygon: encloses no area (got [[4.0, 0.3], [5.0, 0.3], [5.5, 0.3]])"),
+    ("zone polygon with two points", _edit("zones.1.polygon", [[4.0, 0.3], [5.5, 0.3]]),
+     "m.yaml: zones[cables].polygon: must be a list of at least 3 [x, y] points (got [[4.0, 0.3], [5.5, 0.3]])"),
+    ("zone polygon not a list", _edit("zones.1.polygon", "square"),
+     "m.yaml: zones[cables].polygon: must be a list of at least 3 [x, y] points (got 'square')"),
+    ("zone without kind", _edit("zones.1", {"name": "cables", "polygon": [[4.0, 0.3], [5.5, 0.3], [5.5, 1.0]]}),
+     "m.yaml: zones[cables].kind: is required"),
+    # places, start and goal
+    ("places not a mapping", _edit("places", [[0.8, 0.8, 1.0]]),
+     "m.yaml: places: must be a mapping of name: [x, y, z] or name: {position: [x, y, z], yaw_deg: A} "
+     "(got [[0.8, 0.8, 1.0]])"),
+    ("empty place name", _edit("places.", [1.0, 1.0, 1.0]), "m.yaml: places: place names must be non-empty strings (got '')"),
+    ("place name not a string", flat(places={**FLAT["places"], 7: [1.0, 1.0, 1.0]}),
+     "m.yaml: places: place names must be non-empty strings (got 7)"),
+    ("place unknown key", _edit("places.desk.colour", "red"),
+     "m.yaml: places.desk.colour: unknown key; expected one of position, yaw_deg"),
+    ("place by the lamp", _edit("places.desk.position", [0.5, 2.5, 1.0]),
+     "m.yaml: places.desk: lies inside lamp inflated by 0.35 m (distance -0.200 m) (got [0.5, 2.5, 1.0])"),
+    ("place under the ceiling", _edit("places.desk.position", [5.0, 4.0, 2.4]),
+     "m.yaml: places.desk: is closer than 0.35 m to a wall or the ceiling, or lower than 0.20 m (got [5.0, 4.0, 2.4])"),
+    ("goal outside the room", flat(goal=[5.0, 6.0, 1.0]),
+     "m.yaml: goal: lies outside the room [6.0, 5.0, 2.5] (got [5.0, 6.0, 1.0])"),
+    # reach: what the route search from the dock finds (mission map check, after the file itself is valid)
+    ("a wall without a door", {"room": {"size": [6.0, 3.0, 2.5]},
+                               "places": {"dock": [1.0, 1.5, 1.0], "far": [5.0, 1.5, 1.0]},
+                               "walls": [{"name": "partition", "points": [[3.0, 0.0], [3.0, 3.0]]}]},
+     "m.yaml: places.far: cannot be reached from the dock: no opening at all leads there, not even one 0.10 m wide "
+     "(got [5.0, 1.5, 1.0])"),
+    ("places but no dock", {"room": {"size": [6.0, 3.0, 2.5]}, "places": {"desk": [1.0, 1.5, 1.0]}},
+     "m.yaml: places.dock: is needed to check that the places can be reached (or give the map a start)"),
 ]
 
 

@@ -68,14 +68,16 @@ def serve(tmp_path: Path, *, burst: int = 10, rate_per_s: float = 1.0) -> Iterat
     inner.events.subscribe(records.append)
     token_path = tmp_path / "state" / "web-token"
     token = write_new_token(token_path)
-    room_map = load_map(DEFAULT_MAP)
     gate = GatedHandler(inner, "web", TokenBucket(MonotonicClock(), rate_per_s=rate_per_s, burst=burst),
                         inner.events, allowed=HOUSEHOLD_COMMANDS)
     logs = tmp_path / "logs"
     logs.mkdir(exist_ok=True)
-    server = WebServer(gate, TokenStore(token_path), "127.0.0.1", 0, room_map=lambda: room_map, logs_dir=logs)
+    served: list[Served] = []  # the page is served the map the test set last (``Served.room_map``)
+    server = WebServer(gate, TokenStore(token_path), "127.0.0.1", 0, room_map=lambda: served[0].room_map,
+                       logs_dir=logs)
+    served.append(Served(server, inner, token_path, token, load_map(DEFAULT_MAP), records))
     server.start()
     try:
-        yield Served(server, inner, token_path, token, room_map, records)
+        yield served[0]
     finally:
         server.close()

@@ -9,6 +9,8 @@
   let lastState = null;
   let lastWords = null;
   let retryMs = 1000;
+  let placesKey = null; // the place names the buttons were made for (a taught place changes them)
+  let viewStale = false; // the map changed in flight: the top view is rebuilt once the drone is at rest
 
   function showReply(text, refused) {
     const r = $("reply");
@@ -54,6 +56,10 @@
     link.textContent = status.link.connected ? "connected" : "offline";
     link.className = `link ${status.link.connected ? "on" : "off"}`;
     const resting = AT_REST.has(status.state);
+    const key = (status.places || []).join("\n");
+    if (placesKey !== null && key !== placesKey) loadMap(resting);
+    else if (viewStale && resting) loadMap(true);
+    placesKey = key;
     $("come-back").disabled = resting;
     $("land").disabled = resting;
     if (resting) $("confirm").hidden = true;
@@ -111,16 +117,26 @@
     $("land").addEventListener("click", () => { $("confirm").hidden = false; $("land-yes").focus(); });
     $("land-no").addEventListener("click", () => { $("confirm").hidden = true; });
     $("land-yes").addEventListener("click", () => { $("confirm").hidden = true; send({ cmd: "land" }, "Landing where it is"); });
+    await loadMap(true);
+    connect();
+  }
+
+  // The map's places as buttons and, with ``redraw`` (the drone at rest: no track to lose), the top view.
+  async function loadMap(redraw) {
     try {
       const resp = await fetch("/api/map", { credentials: "same-origin" });
       const map = (await resp.json()).map;
       placeButtons(map.places);
-      view = new TopView.View($("map"), map);
-      refreshPlan();
+      if (redraw || !view) {
+        view = new TopView.View($("map"), map);
+        viewStale = false;
+        refreshPlan();
+      } else {
+        viewStale = true;
+      }
     } catch (e) {
       showReply("Could not load the map of the home.", true);
     }
-    connect();
   }
 
   start();
