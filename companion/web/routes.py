@@ -92,6 +92,15 @@ async def headers_middleware(request: web.Request, handler: Handler) -> web.Stre
     return response
 
 
+def _served_over_tls(request: web.Request) -> bool:
+    """Whether the browser reached us over TLS: directly, or through the reverse proxy of docs/web.md, which
+    says so in ``X-Forwarded-Proto`` (Caddy always; nginx with ``proxy_set_header X-Forwarded-Proto
+    $scheme``). Trusting the header is safe here: it only adds ``Secure`` to the cookie, and a client that
+    lies about it only keeps its own browser from sending the cookie over plain HTTP."""
+    forwarded = request.headers.get("X-Forwarded-Proto", "").split(",")[0].strip().lower()
+    return request.secure or forwarded == "https"
+
+
 @web.middleware
 async def auth_middleware(request: web.Request, handler: Handler) -> web.StreamResponse:
     ctx = request.app[CTX]
@@ -101,7 +110,7 @@ async def auth_middleware(request: web.Request, handler: Handler) -> web.StreamR
             return _unauthorized()
         redirect = web.Response(status=303, headers={"Location": request.path})  # the token leaves the address bar
         redirect.set_cookie(COOKIE, query_token, max_age=COOKIE_MAX_AGE_S, path="/", httponly=True,
-                            samesite="Strict", secure=request.secure)
+                            samesite="Strict", secure=_served_over_tls(request))
         return redirect
     token = _presented_token(request)
     if token is None or not ctx.tokens.accepts(token):

@@ -12,7 +12,7 @@ import yaml
 
 from mission.errors import MapError, MapErrors
 from mission.geometry import Box
-from mission.reach import unreachable_places
+from mission.reach import reach_table, unreachable_places
 from mission.roommap import load_map, parse_map
 
 ROOMS = Path(__file__).resolve().parents[2] / "config" / "rooms"
@@ -161,7 +161,8 @@ RULES = [
      "m.yaml: obstacles[sofa]: keys must be strings (got 1)"),
     ("obstacle entry not a mapping", _edit("obstacles.1", "lamp"),
      "m.yaml: obstacles[1]: must be a mapping, not str (got 'lamp')"),
-    ("obstacle name not text", _edit("obstacles.1.name", 3), "m.yaml: obstacles[1].name: must be a string, not int (got 3)"),
+    ("obstacle name not text", _edit("obstacles.1.name", 3),
+     "m.yaml: obstacles[1].name: must be a string, not int (got 3)"),
     ("obstacle yaw not a number", _edit("obstacles.0.yaw_deg", "east"),
      "m.yaml: obstacles[sofa].yaw_deg: must be a number, not str (got 'east')"),
     ("obstacle centre with three numbers", _edit("obstacles.0.center", [1.5, 4.2, 0.0]),
@@ -169,11 +170,13 @@ RULES = [
     ("walls not a list", _edit("walls", {"points": [[3.0, 0.0], [3.0, 3.0]]}),
      "m.yaml: walls: must be a list (got {'points': [[3.0, 0.0], [3.0, 3.0]]})"),
     ("zones not a list", _edit("zones", "none"), "m.yaml: zones: must be a list (got 'none')"),
-    ("zone entry not a mapping", _edit("zones.1", "cables"), "m.yaml: zones[1]: must be a mapping, not str (got 'cables')"),
+    ("zone entry not a mapping", _edit("zones.1", "cables"),
+     "m.yaml: zones[1]: must be a mapping, not str (got 'cables')"),
     ("description not text", flat(description=5), "m.yaml: description: must be a string, not int (got 5)"),
     ("unknown room key", _edit("room.colour", "red"), "m.yaml: room.colour: unknown key; expected one of size"),
     # walls and doors
-    ("wall base below the floor", _edit("walls.0.base", -0.1), "m.yaml: walls[hall wall].base: is below the floor (got -0.1)"),
+    ("wall base below the floor", _edit("walls.0.base", -0.1),
+     "m.yaml: walls[hall wall].base: is below the floor (got -0.1)"),
     ("wall with one point", _edit("walls.0.points", [[3.0, 0.0]]),
      "m.yaml: walls[hall wall].points: must be a list of at least 2 [x, y] points (got [[3.0, 0.0]])"),
     ("wall point not a pair", _edit("walls.0.points", [[3.0, 0.0], [3.0], [6.0, 3.0]]),
@@ -183,16 +186,19 @@ RULES = [
      "m.yaml: walls[hall wall].doors: must be a list of {at, width, height} (got {'at': 1.5, 'width': 0.9})"),
     ("door not a mapping", _edit("walls.0.doors.1", 4.5),
      "m.yaml: walls[hall wall].doors[1]: must be a mapping, not float (got 4.5)"),
-    ("door without width", _edit("walls.0.doors.1", {"at": 4.5}), "m.yaml: walls[hall wall].doors[1].width: is required"),
+    ("door without width", _edit("walls.0.doors.1", {"at": 4.5}),
+     "m.yaml: walls[hall wall].doors[1].width: is required"),
     ("door unknown key", _edit("walls.0.doors.1.colour", "red"),
      "m.yaml: walls[hall wall].doors[1].colour: unknown key; expected one of at, height, width"),
     # zones
-    ("zone base below the floor", _edit("zones.1.base", -0.2), "m.yaml: zones[cables].base: is below the floor (got -0.2)"),
+    ("zone base below the floor", _edit("zones.1.base", -0.2),
+     "m.yaml: zones[cables].base: is below the floor (got -0.2)"),
     ("zone top above the ceiling", _edit("zones.1.top", 3.0),
      "m.yaml: zones[cables].top: is above the ceiling (2.5 m) (got 3.0)"),
     ("keep-out zone with a speed", _edit("zones.1.speed_m_s", 0.3),
      "m.yaml: zones[cables].speed_m_s: only a slow zone has a speed (got 0.3)"),
-    ("slow zone speed zero", _edit("zones.0.speed_m_s", 0), "m.yaml: zones[by the sofa].speed_m_s: must be > 0 (got 0)"),
+    ("slow zone speed zero", _edit("zones.0.speed_m_s", 0),
+     "m.yaml: zones[by the sofa].speed_m_s: must be > 0 (got 0)"),
     ("slow zone speed negative", _edit("zones.0.speed_m_s", -0.3),
      "m.yaml: zones[by the sofa].speed_m_s: must be > 0 (got -0.3)"),
     ("zone polygon on a line", _edit("zones.1.polygon", [[4.0, 0.3], [5.0, 0.3], [5.5, 0.3]]),
@@ -207,7 +213,8 @@ RULES = [
     ("places not a mapping", _edit("places", [[0.8, 0.8, 1.0]]),
      "m.yaml: places: must be a mapping of name: [x, y, z] or name: {position: [x, y, z], yaw_deg: A} "
      "(got [[0.8, 0.8, 1.0]])"),
-    ("empty place name", _edit("places.", [1.0, 1.0, 1.0]), "m.yaml: places: place names must be non-empty strings (got '')"),
+    ("empty place name", flat(places={**FLAT["places"], "": [1.0, 1.0, 1.0]}),
+     "m.yaml: places: place names must be non-empty strings (got '')"),
     ("place name not a string", flat(places={**FLAT["places"], 7: [1.0, 1.0, 1.0]}),
      "m.yaml: places: place names must be non-empty strings (got 7)"),
     ("place unknown key", _edit("places.desk.colour", "red"),
@@ -232,6 +239,23 @@ RULES = [
 @pytest.mark.parametrize("label,data,expected", RULES, ids=[r[0] for r in RULES])
 def test_every_rule_gives_its_exact_line(label, data, expected):
     assert _problems(data) == [expected]
+
+
+def test_without_a_dock_the_reach_table_and_the_dock_say_so_in_one_line():
+    m = parse_map({"room": {"size": [6.0, 3.0, 2.5]}, "places": {"desk": [1.0, 1.5, 1.0]}}, "m.yaml")
+    expected = "m.yaml: places.dock: the map has neither places.dock nor start"
+    with pytest.raises(MapError) as info:
+        reach_table(m, iterations=1)
+    assert str(info.value) == expected
+    with pytest.raises(MapError) as info:
+        _ = m.dock
+    assert str(info.value) == expected
+
+
+def test_an_unknown_place_names_the_known_ones():
+    with pytest.raises(MapError) as info:
+        parse_map(FLAT, "m.yaml").resolve("sofa")
+    assert str(info.value) == "m.yaml: places: no place named 'sofa' and not X,Y,Z; places are desk, dock"
 
 
 def test_numbers_print_as_plain_numbers():

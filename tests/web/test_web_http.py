@@ -72,6 +72,9 @@ def test_query_token_sets_an_httponly_strict_cookie_and_leaves_the_address(tmp_p
         assert status == 303 and headers["Location"] == "/"
         cookie = headers["Set-Cookie"]
         assert f"companion_token={s.token}" in cookie and "HttpOnly" in cookie and "SameSite=Strict" in cookie
+        assert "Secure" not in cookie  # plain HTTP on loopback: a Secure cookie would never come back
+        _, proxied, _ = run(fetch(s, "GET", f"/?token={s.token}", headers={"X-Forwarded-Proto": "https"}))
+        assert "Secure" in proxied["Set-Cookie"]  # behind the TLS proxy of docs/web.md
         status, headers, body = run(fetch(s, "GET", "/", cookie=s.token))
         assert status == 200 and b"Come back" in body and headers["X-Frame-Options"] == "DENY"
         assert "default-src 'self'" in headers["Content-Security-Policy"]
