@@ -171,9 +171,23 @@ def test_sensor_going_silent_mid_leg_holds_then_lands(flight_factory, dialect): 
     # past the sofa and the table: the landing that follows is on open floor
     wait_until(lambda: bool(f.watcher.samples) and f.watcher.samples[-1].position_m[0] > 3.6, 60, "x > 3.6 m")
     f.watcher.inject_fault("sensor:silent")
+    # while it fails safe, a new mission is refused (the one command path of every front end)
+    sock = str(f.tmp / "control.sock")
+
+    def failing_safe() -> bool:
+        try:
+            return request(sock, {"cmd": "status"}, 2.0)["status"]["failsafe"]["reason"] == "sensor_timeout"
+        except OSError:
+            return False
+
+    wait_until(failing_safe, 60, "the sensor_timeout failsafe", period_s=0.05)
+    refused = request(sock, {"cmd": "goto", "place": "armchair"}, 2.0)
+    assert refused["ok"] is False and "refused while a failsafe is active" in refused["error"], refused
     rc = f.wait(120)
     assert rc == 1, f.output()
     assert failsafe_reasons(f)[:1] == ["sensor_timeout"]
+    assert any(e["kind"] == "command" and e.get("source") == "control" and e.get("cmd") == "goto"
+               and e.get("ok") is False for e in f.events())  # logged with its source
     assert f.summary()["exit_reason"] == "sensor_timeout"
     wait_until(lambda: not f.watcher.armed, 30, "disarmed")
     assert f.watcher.final().position_m[2] < 0.1

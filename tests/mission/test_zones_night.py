@@ -12,6 +12,7 @@ import yaml
 
 from mission.geometry import obstacle_sdf
 from mission.planner import PlannerConfig, plan_path
+from mission.reach import reach_table, unreachable_places
 from mission.roommap import load_map, parse_map
 from mission.safety import LOW_LIGHT, NORMAL, SafetyProfile
 from mission.trajectory import time_path
@@ -157,3 +158,52 @@ def test_night_keeps_its_full_margin_where_the_doors_are_wide_enough():
     r = plan_path(m, m.dock, m.places["bedside"], PlannerConfig(profile=LOW_LIGHT, iterations=150, seed=3))
     assert r.feasible and not r.margin_traded
     assert r.min_margin_m >= 0.0 and float(np.max(r.trajectory.speed_m_s)) <= 0.5 + 1e-9
+
+
+@pytest.mark.parametrize("door_m", [0.9, 0.8])
+def test_night_reaches_every_place_of_the_apartment_from_the_dock(door_m):
+    """What `mission map check --profile low-light` and `mission map reach --profile low-light` report: no
+    place unreachable, and every leg from the dock planned, slower where the doors are tight (0.9 m, the
+    shipped apartment, and 0.8 m doors both need less than the full 1.0 m)."""
+    m = _apartment_with_doors(door_m)
+    assert unreachable_places(m, LOW_LIGHT) == []
+    legs = reach_table(m, LOW_LIGHT, iterations=150, seed=3)
+    assert [leg.place for leg in legs] == ["armchair", "bedside", "fridge", "kitchen"]
+    assert [(leg.place, leg.feasible, leg.reason) for leg in legs] == [(leg.place, True, "") for leg in legs]
+    # the armchair is in the living room with the dock; every other place is behind a tight door
+    assert [(leg.place, leg.margin_traded) for leg in legs] == [("armchair", False), ("bedside", True),
+                                                                 ("fridge", True), ("kitchen", True)]
+
+
+BEDROOM_DOOR_Y_M = 2.0  # in the living-room wall, x = 6 m
+KITCHEN_DOOR_X_M = 9.0  # in the kitchen wall, y = 5 m
+
+
+@pytest.mark.parametrize(("place", "doors"), [("bedside", ["bedroom"]), ("fridge", ["bedroom", "kitchen"]),
+                                               ("kitchen", ["bedroom", "kitchen"])])
+def test_night_plans_a_verified_slow_path_to_each_place_behind_0_8_m_doors(place, doors):
+    m = _apartment_with_doors(0.8)
+    r = plan_path(m, m.dock, m.places[place], PlannerConfig(profile=LOW_LIGHT, iterations=150, seed=3))
+    assert r.feasible and r.margin_traded, r.reason
+    traj = r.trajectory
+    pos = np.asarray(traj.position_m)
+    assert np.linalg.norm(pos[-1] - np.asarray(m.places[place])) < 1e-6
+    # geometry: every point keeps the tight clearance (0.35 m) from everything, no-overfly columns included
+    check = verify_path(m, np.asarray(r.path), LOW_LIGHT.tight())
+    assert check.ok, check.describe()
+    d = m.surface_distance(pos)
+    assert d.min() >= LOW_LIGHT.tight_clearance_m - 1e-9
+    # speed: never faster than the clearance allows (0.2 m/s at 0.35 m, rising to 0.5 m/s at 0.50 m) ...
+    assert np.all(traj.speed_m_s <= LOW_LIGHT.speed_for_clearance(d) + 1e-9)
+    # ... and slowed where it was tight: some of the path is closer than the full clearance
+    tight = d < LOW_LIGHT.clearance_m
+    assert tight.sum() > 10 and traj.speed_m_s[tight].max() < LOW_LIGHT.v_max_m_s
+    # through each door on the way, 0.4 m from either jamb at best: 0.3 m/s at most
+    in_door = {"bedroom": (np.abs(pos[:, 0] - 6.0) < 0.06) & (np.abs(pos[:, 1] - BEDROOM_DOOR_Y_M) < 0.4),
+               "kitchen": (np.abs(pos[:, 1] - 5.0) < 0.06) & (np.abs(pos[:, 0] - KITCHEN_DOOR_X_M) < 0.4)}
+    door_speed = float(LOW_LIGHT.speed_for_clearance(0.4))
+    assert door_speed == pytest.approx(0.3)
+    for door in doors:
+        assert in_door[door].any(), door
+        assert traj.speed_m_s[in_door[door]].max() <= door_speed + 1e-9, door
+    assert over_no_overfly_m(m, pos, LOW_LIGHT.tight_clearance_m) <= 1e-9
