@@ -14,7 +14,15 @@ from PIL import Image
 from mission.cli import main
 from mission.geometry import ObstacleArrays
 from mission.imports.merge import cover_mask, merge_cells
-from mission.imports.nav2 import FREE, OCCUPIED, UNKNOWN, occupancy_grid, read_image_channels, read_nav2_yaml
+from mission.imports.nav2 import (
+    FREE,
+    OCCUPIED,
+    UNKNOWN,
+    blocked_cells,
+    occupancy_grid,
+    read_image_channels,
+    read_nav2_yaml,
+)
 from mission.planner import PlannerConfig, plan_path
 from mission.roommap import load_map
 from tests.helpers.scenes import TrueBox, apartment_truth, rasterise, write_grid
@@ -65,6 +73,52 @@ def test_scale_interpolates_between_thresholds_and_raw_reads_values(tmp_path: Pa
     assert scale.tolist() == [[expected, OCCUPIED, FREE]]
     raw = _cells(tmp_path, np.array([[0, 37, 100, 101, 255]], dtype=np.uint8), "L", mode="raw")
     assert raw.tolist() == [[0, 37, 100, UNKNOWN, UNKNOWN]]
+
+
+def test_raw_mode_blocks_every_cell_not_below_free_thresh(tmp_path: Path) -> None:
+    """Raw values are percent occupancy: with free_thresh 0.25 a cell of 24 is free, 25 and more are not, and
+    a value over 100 is unknown (occupied for the drone); trinary cells are free only when free."""
+    pixels = np.array([[0, 24, 25, 37, 100, 255]], dtype=np.uint8)
+    Image.fromarray(pixels, mode="L").save(tmp_path / "img.png")
+    m = read_nav2_yaml(_yaml(tmp_path, "img.png", mode="raw", free=0.25))
+    cells = occupancy_grid(m, *read_image_channels(m))
+    assert cells.tolist() == [[0, 24, 25, 37, 100, UNKNOWN]]
+    assert blocked_cells(m, cells).tolist() == [[False, False, True, True, True, True]]
+    lower = read_nav2_yaml(_yaml(tmp_path, "img.png", mode="raw", free=0.1))
+    assert blocked_cells(lower, cells).tolist() == [[False, True, True, True, True, True]]
+    trinary = read_nav2_yaml(_yaml(tmp_path, "img.png"))
+    tri_cells = np.array([[FREE, OCCUPIED, UNKNOWN]], dtype=np.int8)
+    assert blocked_cells(trinary, tri_cells).tolist() == [[False, True, True]]
+    # end to end: cells 2 to 5 (x 0.10 to 0.30 m) become one prism
+    out = tmp_path / "room.yaml"
+    assert main(["map", "import", "nav2", str(_yaml(tmp_path, "img.png", mode="raw")), "--out", str(out)]) == 0
+    (ob,) = load_map(out).obstacles
+    assert ob.center_xy_m == pytest.approx((0.2, 0.025)) and ob.size_xy_m == pytest.approx((0.2, 0.05))
+
+
+@pytest.mark.parametrize("maxval", [65535, 1000])
+def test_a_16_bit_pgm_reads_its_shades_on_its_maxval(tmp_path: Path, maxval: int) -> None:
+    # shades 0, 0.3, 0.5, 0.8, 1 of maxval: occ 1, 0.7 (> 0.65), 0.5 (between), 0.2 (< 0.25), 0
+    shades = [0.0, 0.3, 0.5, 0.8, 1.0]
+    values = np.array([[round(s * maxval) for s in shades]], dtype=">u2")
+    (tmp_path / "img.pgm").write_bytes(b"P5\n5 1\n%d\n" % maxval + values.tobytes())
+    m = read_nav2_yaml(_yaml(tmp_path, "img.pgm"))
+    rgb, alpha = read_image_channels(m)
+    assert alpha is None and rgb[0, :, 0] == pytest.approx(shades, abs=1e-4)
+    assert occupancy_grid(m, rgb, alpha).tolist() == [[OCCUPIED, OCCUPIED, UNKNOWN, FREE, FREE]]
+
+
+def test_an_import_leaves_the_places_for_teaching(tmp_path: Path) -> None:
+    Image.fromarray(np.full((20, 20), 254, dtype=np.uint8), mode="L").save(tmp_path / "img.pgm")
+    out = tmp_path / "room.yaml"
+    assert main(["map", "import", "nav2", str(_yaml(tmp_path, "img.pgm")), "--out", str(out)]) == 0
+    text = out.read_text()
+    assert "\nplaces: {}  # teach them: companion teach NAME (docs/map-import.md)\n" in text
+    assert yaml.safe_load(text)["places"] == {} and load_map(out).places == {}
+    docked = tmp_path / "docked.yaml"
+    assert main(["map", "import", "nav2", str(tmp_path / "m.yaml"), "--out", str(docked), "--dock", "0.5,0.5,1"]) == 0
+    assert "\nplaces:\n  dock: [0.5, 0.5, 1.0]\nimported_from: " in docked.read_text()
+    assert load_map(docked).places == {"dock": (0.5, 0.5, 1.0)}
 
 
 def test_the_top_image_row_is_the_last_grid_row(tmp_path: Path) -> None:
@@ -181,30 +235,31 @@ def test_heights_by_region_and_by_component_in_the_map_frame(tmp_path: Path) -> 
     assert room.is_free(np.array([[3.3, 3.2, 0.8]]))[0]  # under the lamp
 
 
-@pytest.mark.parametrize(("body", "needle"), [
+@pytest.mark.parametrize(("body", "message"), [
     ("mode: trinary\nresolution: 0.05\norigin: [0, 0, 0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.25\n",
-     "image: is required"),
+     "image: is required (map_server needs image, resolution, origin, free_thresh, occupied_thresh, "
+     "negate)"),
     ("image: img.pgm\nmode: fuzzy\nresolution: 0.05\norigin: [0, 0, 0]\nnegate: 0\noccupied_thresh: 0.65\n"
-     "free_thresh: 0.25\n", "mode: must be trinary, scale or raw"),
+     "free_thresh: 0.25\n", "mode: must be trinary, scale or raw (got 'fuzzy')"),
     ("image: img.pgm\nresolution: -1\norigin: [0, 0, 0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.25\n",
-     "resolution: must be > 0"),
+     "resolution: must be > 0 (got -1)"),
     ("image: img.pgm\nresolution: 0.05\norigin: [0, 0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.25\n",
-     "origin: must be a list of 3 numbers"),
+     "origin: must be a list of 3 numbers (got [0, 0])"),
     ("image: img.pgm\nresolution: 0.05\norigin: [0, 0, 0]\nnegate: 0\noccupied_thresh: 0.2\nfree_thresh: 0.25\n",
-     "free_thresh: must satisfy"),
+     "free_thresh: must satisfy 0 <= free_thresh < occupied_thresh <= 1 (occupied_thresh 0.2) (got 0.25)"),
     ("image: none.pgm\nresolution: 0.05\norigin: [0, 0, 0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.25\n",
-     "none.pgm: no such file"),
+     "image: {d}/none.pgm: no such file"),
     ("image: m.yaml\nresolution: 0.05\norigin: [0, 0, 0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.25\n",
-     "not an image"),
+     "image: {d}/m.yaml: not an image Pillow can read (PGM, PNG, ...)"),
 ])
 def test_bad_map_yaml_is_one_line_and_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str], body: str,
-                                              needle: str) -> None:
+                                              message: str) -> None:
     Image.fromarray(np.full((4, 4), 254, dtype=np.uint8), mode="L").save(tmp_path / "img.pgm")
     (tmp_path / "m.yaml").write_text(body)
     out = tmp_path / "room.yaml"
     assert main(["map", "import", "nav2", str(tmp_path / "m.yaml"), "--out", str(out)]) == 2
     err = capsys.readouterr().err
-    assert needle in err and err.count("\n") == 1 and "Traceback" not in err
+    assert err == f"mission: error: {tmp_path}/m.yaml: {message.format(d=tmp_path)}\n"
     assert not out.exists()
 
 
@@ -214,5 +269,7 @@ def test_a_dock_inside_a_wall_is_refused_and_nothing_written(tmp_path: Path,
     out = tmp_path / "room.yaml"
     assert main(["map", "import", "nav2", str(yaml_path), "--out", str(out), "--dock", "8.05,5,1"]) == 2
     err = capsys.readouterr().err
-    assert "places.dock" in err and err.count("\n") == 1
+    # the wall at x = 8 m (8.0 to 8.1 m) is the sixth prism of the merge
+    assert err == (f"mission: error: {out}: places.dock: lies inside occupied 6 inflated by 0.35 m "
+                   "(distance -0.050 m) (got [8.05, 5.0, 1.0])\n")
     assert not out.exists()

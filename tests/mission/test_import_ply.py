@@ -120,3 +120,9 @@ def test_an_ascii_ply_reads_like_a_binary_one(tmp_path: Path) -> None:
     assert back.shape == points.shape
     b = import_cloud(back, PlyOptions())
     assert [p.to_yaml() for p in a.prisms] == [p.to_yaml() for p in b.prisms]
+
+
+def test_the_ply_import_writes_its_dock_as_the_only_place_and_leaves_the_rest_for_teaching(imported: Path) -> None:
+    text = imported.read_text()
+    assert "\nplaces:\n  dock: [1.5, 4.5, 1.0]\nimported_from: " in text
+    assert load_map(imported).places == {"dock": (1.5, 4.5, 1.0)}

@@ -10,8 +10,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
+import pytest
 import yaml
+from PIL import Image
 
+from mission.mapdraw import draw_map, no_go_grid
 from mission.reach import unreachable_places
 from mission.roommap import parse_map
 
@@ -93,7 +97,63 @@ def test_draw_writes_a_png(tmp_path):
     out = tmp_path / "views" / "apartment.png"
     proc = run("map", "draw", str(APARTMENT), "--out", str(out))
     assert proc.returncode == 0, proc.stderr
+    assert proc.stdout == f"{out}\n"
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 20_000
+    with Image.open(out) as png:  # 12 x 8 x 2.6 m: figsize (10.8, 11.04) in at 110 dpi
+        assert png.size == (1188, 1214)
+
+
+def _cell(grid: tuple, x: float, y: float) -> bool:  # type: ignore[type-arg]
+    """The no-go grid's value in the cell holding (x, y)."""
+    xs, ys, blocked = grid
+    return bool(blocked[int(np.argmin(np.abs(ys - y))), int(np.argmin(np.abs(xs - x)))])
+
+
+def test_the_no_go_shading_is_the_clearance_from_everything_with_no_overfly_columns():
+    m = parse_map(yaml.safe_load(APARTMENT.read_text()))
+    at_dock = no_go_grid(m, 1.0)
+    xs, ys, blocked = at_dock
+    assert blocked.shape == (320, 480)  # 2.5 cm cells
+    assert (xs[0], ys[0], xs[-1], ys[-1]) == pytest.approx((0.0125, 0.0125, 11.9875, 7.9875), abs=1e-12)
+    assert _cell(at_dock, 0.85, 1.0)  # 0.15 m east of the bookshelf (x 0.1 to 0.7 m)
+    assert not _cell(at_dock, 3.0, 2.0)  # open floor of the living room
+    assert _cell(at_dock, 6.0, 1.0) and not _cell(at_dock, 6.0, 2.0)  # the living-room wall, and its 0.9 m door
+    assert _cell(at_dock, 0.2, 4.0) and not _cell(at_dock, 0.4, 4.0)  # 0.2 and 0.4 m from the west wall
+    assert no_go_grid(m, 2.4)[2].all() and no_go_grid(m, 0.1)[2].all()  # 0.2 m under the ceiling, under 0.2 m
+    high = no_go_grid(m, 1.5)  # 0.75 m above both tables' tops
+    assert _cell(high, 2.5, 4.0)  # over the dining table: no-overfly, its column reaches the ceiling
+    assert not _cell(high, 9.0, 6.4)  # over the kitchen table, which may be flown over
+
+
+def test_the_drawing_has_a_top_and_a_side_view_naming_everything(tmp_path, monkeypatch):
+    import matplotlib.pyplot as plt
+
+    m = parse_map(yaml.safe_load(APARTMENT.read_text()))
+    seen: list[object] = []
+    close = plt.close
+
+    def keep_and_close(fig=None):  # type: ignore[no-untyped-def]
+        seen.append([(ax.get_title(), [t.get_text() for t in ax.texts], ax.images) for ax in fig.axes])
+        close(fig)
+
+    monkeypatch.setattr(plt, "close", keep_and_close)
+    draw_map(m, tmp_path / "a.png")
+    [((top_title, top_texts, images), (side_title, side_texts, _))] = seen  # type: ignore[misc]
+    assert top_title == ("apartment: top view; shaded: where the drone's centre cannot be at z = 1.00 m (normal "
+                         "profile, 0.35 m clearance)")
+    assert side_title.startswith("side view, looking north")
+    furniture = ["sofa", "dining table", "bookshelf", "floor lamp", "plant", "bed", "wardrobe", "fridge",
+                 "kitchen counter", "kitchen table"]
+    places = ["dock", "armchair", "bedside", "fridge", "kitchen"]
+    assert [t for t in top_texts if t] == [
+        "sofa (no overfly)", "dining table (no overfly)", *furniture[2:5], "bed (no overfly)", *furniture[6:],
+        "door 0.9 m", "door 0.9 m", "by the sofa: slow 0.5 m/s", "by the bed: slow 0.3 m/s", *places]
+    assert top_texts.count("") == 1  # the fridge place's heading arrow, its only place with a yaw
+    assert side_texts == [*furniture, *places]
+    # the shading drawn is the no-go grid at the dock's height
+    [shading] = images
+    _, _, blocked = no_go_grid(m, 1.0)
+    assert np.array_equal(~np.isnan(np.asarray(shading.get_array(), dtype=float)), blocked)
 
 
 def test_reach_table_and_json(tmp_path):

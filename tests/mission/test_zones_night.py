@@ -189,15 +189,14 @@ def test_night_plans_a_verified_slow_path_to_each_place_behind_0_8_m_doors(place
     pos = np.asarray(traj.position_m)
     assert np.linalg.norm(pos[-1] - np.asarray(m.places[place])) < 1e-6
     # geometry: every point keeps the tight clearance (0.35 m) from everything, no-overfly columns included
-    check = verify_path(m, np.asarray(r.path), LOW_LIGHT.tight())
+    check = verify_path(m, pos, LOW_LIGHT.tight())
     assert check.ok, check.describe()
     d = m.surface_distance(pos)
     assert d.min() >= LOW_LIGHT.tight_clearance_m - 1e-9
     # speed: never faster than the clearance allows (0.2 m/s at 0.35 m, rising to 0.5 m/s at 0.50 m) ...
     assert np.all(traj.speed_m_s <= LOW_LIGHT.speed_for_clearance(d) + 1e-9)
-    # ... and slowed where it was tight: some of the path is closer than the full clearance
-    tight = d < LOW_LIGHT.clearance_m
-    assert tight.sum() > 10 and traj.speed_m_s[tight].max() < LOW_LIGHT.v_max_m_s
+    # ... where it is tight: closer than the full clearance for a stretch, 0.4 m or less from the jambs
+    assert (d < LOW_LIGHT.clearance_m).sum() > 10 and d.min() <= 0.4
     # through each door on the way, 0.4 m from either jamb at best: 0.3 m/s at most
     in_door = {"bedroom": (np.abs(pos[:, 0] - 6.0) < 0.06) & (np.abs(pos[:, 1] - BEDROOM_DOOR_Y_M) < 0.4),
                "kitchen": (np.abs(pos[:, 1] - 5.0) < 0.06) & (np.abs(pos[:, 0] - KITCHEN_DOOR_X_M) < 0.4)}
