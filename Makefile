@@ -29,7 +29,7 @@ chromium:
 
 # pytest exits 5 when it collected no tests: a broken suite, never a pass.
 test: $(STAMP) chromium mosquitto
-	@$(PY) -m pytest -n 2 --durations=15 -m 'not known_defect' $(PYTEST_ARGS); rc=$$?; \
+	@$(PY) -m pytest -n 2 --dist worksteal --durations=15 -m 'not known_defect' $(PYTEST_ARGS); rc=$$?; \
 	if [ $$rc -eq 5 ]; then echo "make test: pytest collected no tests; the suite is broken" >&2; fi; exit $$rc
 
 # The MQTT tests start a real broker: Debian's mosquitto, installed only when it is missing.

@@ -36,13 +36,13 @@ def test_plan_json_to_stdout_has_the_contract_fields():
     assert all(np.diff(data["history"]) <= 1e-12)
 
 
-def test_plan_with_every_algorithm_name_runs(tmp_path):
-    for algo in ("wca", "hs", "fa", "cs", "ga", "de", "aco", "abc"):
-        out = tmp_path / f"{algo}.json"
-        proc = run("plan", str(ROOMS / "paper-35.yaml"), "--algorithm", algo, "--iterations", "20",
-                   "--population", "10", "--json", str(out))
-        assert proc.returncode in (0, 1), proc.stderr
-        assert json.loads(out.read_text())["algorithm"] == algo
+@pytest.mark.parametrize("algo", ["wca", "hs", "fa", "cs", "ga", "de", "aco", "abc"])
+def test_plan_with_every_algorithm_name_runs(tmp_path, algo):
+    out = tmp_path / f"{algo}.json"
+    proc = run("plan", str(ROOMS / "paper-35.yaml"), "--algorithm", algo, "--iterations", "20",
+               "--population", "10", "--json", str(out))
+    assert proc.returncode in (0, 1), proc.stderr  # 1: no feasible path in 20 iterations, still a plan file
+    assert json.loads(out.read_text())["algorithm"] == algo
 
 
 def test_infeasible_plan_exits_1_and_still_writes_json(tmp_path):
