@@ -16,7 +16,7 @@ import numpy as np
 
 from .argtypes import number_type
 from .errors import MapError, MissionError
-from .optim.registry import ALGORITHMS
+from .optim.names import ALGORITHMS
 from .safety import PROFILES, SafetyProfile
 
 EXIT_OK, EXIT_INFEASIBLE, EXIT_BAD_INPUT = 0, 1, 2

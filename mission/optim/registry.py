@@ -32,10 +32,10 @@ from .de import DE
 from .fa import FA
 from .ga import GA
 from .hs import HS
+from .names import ALGORITHMS
 from .wca import WCA
 from .wcahs import WCAHS
 
-ALGORITHMS = ("wca-hs", "wca", "hs", "fa", "cs", "ga", "de", "aco", "abc")
 SEED_WCA_ITERATIONS = 1000
 SEED_HS_ITERATIONS = 100
 SEED_POPULATION = 50
