@@ -11,6 +11,12 @@ Per flight it takes the streamer's own interval statistics from the flight's ``s
 (|interval - period| p50 and p99) and the daemon's CPU from ``/proc`` between the start of the outbound
 leg and the landing. It prints both arms side by side, their medians, the p99 difference and the ratios.
 
+A p99 of one flight (about 600 intervals) moves by milliseconds between flights of the same arm, far more
+than the 0.5 ms the target is about. So the bench also pools each arm's intervals over all its flights, from
+the flights' .tlog files (every SET_POSITION_TARGET_LOCAL_NED the daemon sent, stamped in microseconds as
+it was written to the socket), and gives the pooled p99 difference with a 90 % bootstrap interval that
+resamples whole flights of each arm (a flight's intervals are not independent of each other).
+
     .venv/bin/python bench/web_jitter.py [--rounds 3] [--place armchair] [--instance 110] [--json out.json]
 
 Instance 110 (tests/helpers/sitl.py's port arithmetic): UDP 14650, 14690, 18680, 24660, the page on 28110.
@@ -117,6 +123,49 @@ class Clients:
             await asyncio.gather(*tasks, return_exceptions=True)
 
 
+PERIOD_S = 0.05  # the daemon's default 20 Hz stream
+STREAM_GAP_S = 0.5  # a longer gap between two sends is the stream stopped and started again, not an interval
+
+
+def tlog_interval_errors_ms(tlog: Path) -> list[float]:
+    """|interval - period| (ms) between the setpoints the daemon sent, from their .tlog write stamps."""
+    from pymavlink import mavutil
+
+    log = mavutil.mavlink_connection(str(tlog))
+    stamps: list[float] = []
+    while True:
+        msg = log.recv_match(type="SET_POSITION_TARGET_LOCAL_NED", blocking=False)
+        if msg is None:
+            break
+        stamps.append(float(msg._timestamp))
+    log.close()
+    out = []
+    for a, b in zip(stamps, stamps[1:], strict=False):
+        if b - a <= STREAM_GAP_S:
+            out.append(abs(b - a - PERIOD_S) * 1e3)
+    return out
+
+
+def pooled_p99_difference(rows: list[dict[str, Any]], draws: int = 2000, seed: int = 1) -> dict[str, float]:
+    """The web arm's pooled p99 minus the none arm's, and a 90 % bootstrap interval over whole flights."""
+    import numpy as np
+
+    flights = {arm: [np.asarray(r["interval_errors_ms"]) for r in rows if r["arm"] == arm] for arm in ("none", "web")}
+
+    def p99(fl: list[Any]) -> float:
+        return float(np.percentile(np.concatenate(fl), 99))
+
+    rng = np.random.default_rng(seed)
+    diffs = [p99([flights["web"][i] for i in rng.integers(0, len(flights["web"]), len(flights["web"]))])
+             - p99([flights["none"][i] for i in rng.integers(0, len(flights["none"]), len(flights["none"]))])
+             for _ in range(draws)]
+    lo, hi = np.percentile(diffs, [5, 95])
+    return {"none_p99_ms": p99(flights["none"]), "web_p99_ms": p99(flights["web"]),
+            "difference_ms": p99(flights["web"]) - p99(flights["none"]), "ci90_low_ms": float(lo),
+            "ci90_high_ms": float(hi), "intervals_none": int(sum(len(f) for f in flights["none"])),
+            "intervals_web": int(sum(len(f) for f in flights["web"]))}
+
+
 def fly_once(sock: str, daemon_pid: int, logs: Path, place: str) -> dict[str, Any]:
     before = set(logs.iterdir()) if logs.exists() else set()
     reply = request(sock, {"cmd": "goto", "place": place})
@@ -132,7 +181,8 @@ def fly_once(sock: str, daemon_pid: int, logs: Path, place: str) -> dict[str, An
     s = json.loads((folder / "summary.json").read_text())
     return {"result": s["result"], "p50_ms": s["setpoints"]["interval_error_p50_ms"],
             "p99_ms": s["setpoints"]["interval_error_p99_ms"], "sent": s["setpoints"]["sent"],
-            "cpu_pct_of_one_core_while_flying": 100.0 * (c1 - c0) / (t1 - t0), "flying_s": t1 - t0}
+            "cpu_pct_of_one_core_while_flying": 100.0 * (c1 - c0) / (t1 - t0), "flying_s": t1 - t0,
+            "interval_errors_ms": tlog_interval_errors_ms(folder / "flight.tlog")}
 
 
 def main() -> int:
@@ -203,9 +253,19 @@ def main() -> int:
     print(f"median p99: none {out['p99_ms']['none']:.3f} ms, web {out['p99_ms']['web']:.3f} ms "
           f"(difference {d99:+.3f} ms, ratio {out['p99_ms']['web'] / out['p99_ms']['none']:.2f}); "
           f"CPU while flying: none {cpu['none']:.1f} %, web {cpu['web']:.1f} % (ratio {cpu['web'] / cpu['none']:.2f})")
-    print(f"target: the page moves p99 by at most 0.5 ms: {'met' if d99 <= 0.5 else 'NOT met'}")
+    pooled = pooled_p99_difference(rows)
+    print(f"pooled over the flights (.tlog): p99 none {pooled['none_p99_ms']:.3f} ms "
+          f"({pooled['intervals_none']} intervals), web {pooled['web_p99_ms']:.3f} ms ({pooled['intervals_web']}); "
+          f"difference {pooled['difference_ms']:+.3f} ms, 90 % interval [{pooled['ci90_low_ms']:+.3f}, "
+          f"{pooled['ci90_high_ms']:+.3f}] ms")
+    met = "met" if pooled["difference_ms"] <= 0.5 else "NOT met"
+    print(f"target: the page moves p99 by at most 0.5 ms: pooled {met}"
+          f" (the interval's upper end {'within' if pooled['ci90_high_ms'] <= 0.5 else 'beyond'} it); "
+          f"median of flights {'met' if d99 <= 0.5 else 'NOT met'}")
     if args.json:
-        Path(args.json).write_text(json.dumps({"flights": rows, "medians": out, "p99_difference_ms": d99}, indent=2))
+        slim = [{k: v for k, v in r.items() if k != "interval_errors_ms"} for r in rows]
+        Path(args.json).write_text(json.dumps({"flights": slim, "medians": out, "p99_difference_ms": d99,
+                                               "pooled": pooled}, indent=2))
     return 0
 
 
