@@ -192,6 +192,8 @@ def main() -> int:
     ap.add_argument("--instance", type=int, default=110)
     ap.add_argument("--json")
     args = ap.parse_args()
+    # a SIGTERM (kill, timeout) unwinds like Ctrl-C, through the finally below that stops the SITL and daemon
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
     n = args.instance
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     with tempfile.TemporaryDirectory() as tmp_text:
