@@ -154,6 +154,13 @@ class Streamer:
             return sp
         return replace(sp, yaw_rad=math.atan2(dy, dx))
 
+    @property
+    def last_sent_s(self) -> float | None:
+        """When the last setpoint went out (the stream's clock): what a status needs, without the copy of
+        every interval that :meth:`stats` makes under the lock the stream thread takes at every send."""
+        with self._lock:
+            return self._last_sent_s
+
     def reset_stats(self) -> None:
         """Start the counts and intervals of :meth:`stats` afresh: the executor does at each flight's start,
         so a daemon's summary of its tenth flight is that flight's stream, not all ten."""

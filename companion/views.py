@@ -39,7 +39,7 @@ def mission_status(src: ViewSources, board: Board, room_map: RoomMap, map_path: 
     st = src.link.stats()
     streaming = src.streamer.running
     sp = src.streamer.last_setpoint if streaming else None
-    sstats = src.streamer.stats()
+    last_sent_s = src.streamer.last_sent_s
     err = None
     if sp is not None and snap.position_m is not None:
         err = float(np.linalg.norm(np.subtract(snap.position_m, sp.position_m)))
@@ -59,7 +59,7 @@ def mission_status(src: ViewSources, board: Board, room_map: RoomMap, map_path: 
             attitude_deg=None if att is None or snap.yaw_room_rad is None else (
                 math.degrees(att[0]), math.degrees(att[1]), math.degrees(snap.yaw_room_rad)),
             telemetry_age_s=snap.age_s("LOCAL_POSITION_NED") if snap.position_m is not None else None),
-        setpoint_age_s=None if sstats.last_sent_s is None or not streaming else now_s - sstats.last_sent_s,
+        setpoint_age_s=None if last_sent_s is None or not streaming else now_s - last_sent_s,
         setpoint_position_m=None if sp is None else sp.position_m,
         tracking_error_m=err, clearance_m=clearance, failsafe=board.failsafe, message=board.message,
     )
