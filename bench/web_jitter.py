@@ -179,7 +179,8 @@ def fly_once(sock: str, daemon_pid: int, logs: Path, place: str) -> dict[str, An
     (folder,) = set(logs.iterdir()) - before
     _wait(lambda: (folder / "summary.json").exists(), 30, "summary.json")
     s = json.loads((folder / "summary.json").read_text())
-    return {"result": s["result"], "p50_ms": s["setpoints"]["interval_error_p50_ms"],
+    return {"result": s["result"], "exit_reason": s.get("exit_reason"), "folder": str(folder),
+            "p50_ms": s["setpoints"]["interval_error_p50_ms"],
             "p99_ms": s["setpoints"]["interval_error_p99_ms"], "sent": s["setpoints"]["sent"],
             "cpu_pct_of_one_core_while_flying": 100.0 * (c1 - c0) / (t1 - t0), "flying_s": t1 - t0,
             "interval_errors_ms": tlog_interval_errors_ms(folder / "flight.tlog")}
@@ -191,13 +192,16 @@ def main() -> int:
     ap.add_argument("--place", default="armchair")
     ap.add_argument("--instance", type=int, default=110)
     ap.add_argument("--json")
+    ap.add_argument("--work", type=Path, default=None,
+                    help="keep the daemon's logs and the flights' folders here (default: a temporary folder)")
     args = ap.parse_args()
     # a SIGTERM (kill, timeout) unwinds like Ctrl-C, through the finally below that stops the SITL and daemon
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
     n = args.instance
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     with tempfile.TemporaryDirectory() as tmp_text:
-        tmp = Path(tmp_text)
+        tmp = Path(tmp_text) if args.work is None else args.work
+        tmp.mkdir(parents=True, exist_ok=True)
         port = 28000 + n
         cfg = {"link": {"connect": f"udpin:127.0.0.1:{14540 + n}"}, "control": {"socket": str(tmp / "c.sock")},
                "logs": {"dir": str(tmp / "logs")}, "mission": {"hover_s": 1.0},
@@ -228,7 +232,8 @@ def main() -> int:
                         row = fly_once(sock, daemon.pid, tmp / "logs", args.place)
                     row["arm"], row["round"] = arm, i
                     rows.append(row)
-                    print(f"round {i} {arm:4s}: {row['result']:9s} p50 {row['p50_ms']:.3f} ms"
+                    reason = "" if row["result"] == "completed" else f" ({row['exit_reason']})"
+                    print(f"round {i} {arm:4s}: {row['result']:9s}{reason} p50 {row['p50_ms']:.3f} ms"
                           f"  p99 {row['p99_ms']:.3f} ms"
                           f"  CPU {row['cpu_pct_of_one_core_while_flying']:.1f} %"
                           + (f"  ({row['ws_messages']} WebSocket messages, {row['polls']} plan requests)"
