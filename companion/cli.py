@@ -164,6 +164,9 @@ class _Session:
     def __init__(self, cfg: Config, map_path: str, origin: tuple[float, float, float] | None,
                  clock: str = "wall"):
         self.cfg = cfg
+        # the interpreter lock changes hands at least this often: a setpoint due while the mission, link or
+        # web thread runs Python waits for it at most about this long (docs/companion.md, "Timing")
+        sys.setswitchinterval(cfg.setpoints.gil_switch_interval_ms / 1000.0)
         autopilot_clock = AutopilotClock() if clock == "autopilot" else None
         self.clock: Clock = autopilot_clock or MonotonicClock()
         self.stop = threading.Event()

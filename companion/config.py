@@ -61,6 +61,9 @@ class SetpointConfig:
     yaw_deg: float | None = None  # fixed yaw, room frame CCW from east; None keeps the heading at takeoff
     pre_stream_s: float = 1.0
     realtime_priority: int = 10  # SCHED_FIFO priority of the streamer thread if permitted (0: never try)
+    # how long a thread may hold the interpreter lock before another that waits gets it (CPython's
+    # sys.setswitchinterval, 5 ms by default): the streamer and the reaction wait at most about this long
+    gil_switch_interval_ms: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -204,6 +207,7 @@ _RANGES: dict[tuple[str, str], tuple[float, float]] = {
     ("setpoints", "rate_hz"): (2.0, 100.0),
     ("setpoints", "pre_stream_s"): (1.0, 10.0),
     ("setpoints", "realtime_priority"): (0, 99),
+    ("setpoints", "gil_switch_interval_ms"): (0.1, 10.0),
     ("link", "system_id"): (1, 255),
     ("link", "component_id"): (1, 255),
     ("safety", "battery_land_pct"): (0.0, 100.0),

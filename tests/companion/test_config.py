@@ -14,6 +14,7 @@ def test_shipped_config_is_valid_and_frozen():
     cfg = load_config(REPO_ROOT / "config" / "companion.yaml")
     assert cfg.link.connect == "udpin:127.0.0.1:14540" and cfg.link.dialect == "auto"
     assert cfg.setpoints.rate_hz == 20 and cfg.safety.profile == "normal"
+    assert cfg.setpoints.gil_switch_interval_ms == 1.0  # a fifth of CPython's default 5 ms
     with pytest.raises(dataclasses.FrozenInstanceError):
         cfg.link.connect = "x"  # type: ignore[misc]
 
@@ -26,6 +27,8 @@ def test_low_light_profile_is_slower_with_a_larger_margin():
 
 @pytest.mark.parametrize("data, text", [
     ({"setpoints": {"rate_hz": 1}}, "test.yaml: setpoints.rate_hz: must be between 2 and 100 (got 1)"),
+    ({"setpoints": {"gil_switch_interval_ms": 20}},
+     "test.yaml: setpoints.gil_switch_interval_ms: must be between 0.1 and 10 (got 20)"),
     ({"link": {"connect": 5}}, "test.yaml: link.connect: must be a non-empty string (got 5)"),
     ({"frame": {"origin": [0, 0, float("nan")]}}, "test.yaml: frame.origin: must be a finite number"),
     ({"planner": {"population": True}}, "test.yaml: planner.population: must be an integer (got True)"),
