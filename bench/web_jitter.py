@@ -192,6 +192,8 @@ def main() -> int:
     ap.add_argument("--place", default="armchair")
     ap.add_argument("--instance", type=int, default=110)
     ap.add_argument("--json")
+    ap.add_argument("--gil-ms", type=float, default=None,
+                    help="the daemon's setpoints.gil_switch_interval_ms (default: the product's)")
     ap.add_argument("--work", type=Path, default=None,
                     help="keep the daemon's logs and the flights' folders here (default: a temporary folder)")
     args = ap.parse_args()
@@ -206,6 +208,8 @@ def main() -> int:
         cfg = {"link": {"connect": f"udpin:127.0.0.1:{14540 + n}"}, "control": {"socket": str(tmp / "c.sock")},
                "logs": {"dir": str(tmp / "logs")}, "mission": {"hover_s": 1.0},
                "web": {"listen": f"127.0.0.1:{port}", "token_file": str(tmp / "web-token")}}
+        if args.gil_ms is not None:
+            cfg["setpoints"] = {"gil_switch_interval_ms": args.gil_ms}
         (tmp / "c.yaml").write_text(yaml.safe_dump(cfg))
         sitl_log = open(tmp / "sitl.log", "wb")  # noqa: SIM115
         sitl = subprocess.Popen([sys.executable, "-m", "sitl_sim", "--map", str(APARTMENT), "--instance", str(n),
