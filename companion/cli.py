@@ -210,6 +210,8 @@ class _Session:
         def rerequest() -> None:
             self.events.emit("link", "heartbeat back: re-requesting streams")
             dialect.request_streams(self.link)
+            if self.executor is not None:  # a rebooted flight controller has a new local origin
+                self.executor.forget_alignment()
 
         self.link.on_reconnect(rerequest)
         self.executor = Executor(self.cfg, self.link, self.telemetry, dialect, self.room_map, self.map_path,

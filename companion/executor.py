@@ -130,6 +130,8 @@ class Executor:
                            self.streamer, self.maps, self.board, self._commands, events, clock,
                            _with_vehicle(planner, cfg.vehicle_model), self.stop, self.liveness, self.sensing)
         self.flight: Flight | None = None
+        # the frame the first flight aligned at the dock, kept for the next ones (see forget_alignment)
+        self.kept_alignment: FrameAlignment | None = None
         self._t0 = clock.now()
         self.ground = GroundTools(cfg, telemetry, self.maps, clock, events, self._flight_frame)
 
@@ -210,7 +212,7 @@ class Executor:
         supervisor = FailsafeSupervisor(self.cfg, self.dialect.control_mode, self.dialect.fc_failsafe_modes,
                                         lambda pts: self.room_map.clearance_margin(pts, self.profile), self.events)
         f = Flight(self.parts, FlightRecorder(self._energy()), supervisor, place_spec, origin_m=self.origin_m,
-                   log_dir=log_dir, started_s=self.clock.now())
+                   log_dir=log_dir, started_s=self.clock.now(), kept_alignment=self.kept_alignment)
         self.flight = f
         self.streamer.reset_stats()  # summary.json's setpoint figures are this flight's
         self.board.reset(place_spec)
@@ -260,7 +262,19 @@ class Executor:
         self.streamer.stop()
         return self._finish(f, MissionResult.REFUSED, code, reason)
 
+    def forget_alignment(self) -> None:
+        """The flight controller may have moved its local origin (it rebooted, or the link was lost): the next
+        flight aligns at the dock again."""
+        if self.kept_alignment is not None:
+            self.kept_alignment = None
+            self.events.emit("state", "frame forgotten: the next flight aligns at the dock again")
+
     def _finish(self, f: Flight, result: MissionResult, code: int, reason: str) -> Outcome:
+        if f.alignment is not None and self.origin_m is None:
+            # Re-aligning at the dock before every flight would take where the last one landed (within the
+            # arrival radius) for the dock, and those errors add up flight after flight: the twelfth flight
+            # of a daemon touched a wall (bench/web_jitter.py, 17 Dec). The local origin does not move.
+            self.kept_alignment = f.alignment
         if not f.snapshot().armed:
             self.streamer.stop()
         heap.release_after_flight()

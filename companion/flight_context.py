@@ -136,6 +136,9 @@ class Flight:
     dock_m: Vec3 = (0.0, 0.0, 0.0)
     plans: dict[str, Plan | None] = field(default_factory=dict)
     alignment: FrameAlignment | None = None
+    # the frame an earlier flight of this executor aligned at the dock, while the flight controller's local
+    # origin has stayed where it was (no reboot, no link loss since): used again instead of re-aligning
+    kept_alignment: FrameAlignment | None = None
     yaw_rad: float = 0.0
     source: Source | None = None
     in_flight: bool = False

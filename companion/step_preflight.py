@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from companion import preflight
-from companion.flight_context import Flight, PreflightError, vec3
+from companion.flight_context import Flight, PreflightError, Vec3, vec3
 from companion.interfaces import Plan
 from companion.mission_state import MissionState
 from companion.planning import PlanningError
@@ -23,7 +23,7 @@ def check_before_arming(f: Flight) -> None:
     """Telemetry fresh, both legs planned, battery enough for them, failsafe parameters sane."""
     cfg, parts = f.parts.cfg, f.parts
     room_map = parts.maps.room_map
-    dock = f.dock_m
+    dock, start = f.dock_m, start_on_the_ground(f)
     f.set_state(MissionState.PREFLIGHT, f"mission to {f.place} {f.goal_m}")
     refused = parts.actions.request_streams()
     f.emit("link", "requested telemetry streams", refused=refused)
@@ -42,7 +42,7 @@ def check_before_arming(f: Flight) -> None:
         f.sleep(0.1)
     checks.append(tel)
     plans: dict[str, Plan | None] = {}
-    for leg, a, b in (("outbound", dock, f.goal_m), ("return", f.goal_m, dock)):
+    for leg, a, b in (("outbound", start, f.goal_m), ("return", f.goal_m, dock)):
         try:
             plan = parts.planner(room_map, a, b, cfg.planner, parts.maps.profile)
             plans[leg] = plan
@@ -93,13 +93,37 @@ def wait_armable(f: Flight) -> None:
         f.sleep(0.1)
 
 
+DOCK_TOLERANCE_M = 0.05  # a vehicle this close to the dock (horizontally) starts from the dock itself
+
+
+def start_on_the_ground(f: Flight) -> Vec3:
+    """Where the outbound leg starts: the dock, or, in a kept frame, the spot the last flight landed on
+    (within its arrival radius of the dock) at the dock's height; the planner checks it like any start."""
+    kept = f.kept_alignment
+    ned = f.snapshot().position_ned_m
+    if kept is None or f.origin_m is not None or ned is None:
+        return f.dock_m
+    here = kept.local_ned_to_room(np.asarray(ned, dtype=float))
+    off_m = float(np.hypot(here[0] - f.dock_m[0], here[1] - f.dock_m[1]))
+    if off_m <= DOCK_TOLERANCE_M:
+        return f.dock_m
+    start = (float(here[0]), float(here[1]), f.dock_m[2])
+    f.emit("state", f"on the ground {off_m:.2f} m from the dock, at ({start[0]:.2f}, {start[1]:.2f}): the "
+           "outbound leg starts there", off_dock_m=off_m, start_m=list(start))
+    return start
+
+
 def align(f: Flight) -> None:
-    """Fix the room frame: the pinned origin, or the flight controller's local origin seen from the dock."""
+    """Fix the room frame: the pinned origin, the frame an earlier flight aligned (the flight controller's
+    local origin has not moved since), or the flight controller's local origin seen from the dock."""
     snap = f.snapshot()
     yaw_deg = f.parts.cfg.frame.yaw_deg
     if f.origin_m is not None:
         alignment = FrameAlignment(vec3(f.origin_m), yaw_deg)
         how = "pinned"
+    elif f.kept_alignment is not None:
+        alignment = f.kept_alignment
+        how = "kept from an earlier flight"
     else:
         assert snap.position_ned_m is not None
         dock_floor = (f.dock_m[0], f.dock_m[1], 0.0)

@@ -219,3 +219,47 @@ def test_the_heap_is_frozen_in_the_air_and_released_on_the_ground(small_map, fas
     assert frozen_by_state["takeoff"] > 10_000  # numpy, pymavlink's dialect, the map, the plans
     assert frozen_by_state["outbound"] > 10_000
     assert gc.get_freeze_count() == 0
+
+
+def test_the_frame_of_the_first_flight_is_kept_and_the_next_starts_where_the_vehicle_sits(small_map, fast_config,
+                                                                                            tmp_path):  # type: ignore[no-untyped-def]
+    """Re-aligned at the dock before every flight, a daemon took where the last flight landed for the dock, and
+    the errors added up until a flight touched a wall. The first flight's frame is kept; a vehicle left 0.2 m
+    east of the dock starts its outbound leg there; after the flight controller reconnects, the next flight
+    aligns at the dock again."""
+    import json
+
+    fc, link, ex = make(small_map, fast_config, "px4")
+    logs = [tmp_path / f"flight-{i}" for i in range(3)]
+    try:
+        first = ex.fly("near", logs[0])
+        assert first.result == "completed", first
+        fc.pos = fc.pos + np.array([0.0, 0.2, 0.0])  # nudged 0.2 m east (room +x) on the ground
+        sits_ned = fc.pos.copy()
+        deadline = time.monotonic() + 5
+        while (ex.telemetry.snapshot().position_ned_m or (0.0, 0.0, 0.0))[1] < sits_ned[1] - 0.01:
+            assert time.monotonic() < deadline, "the nudge never reached the telemetry"
+            time.sleep(0.02)
+        second = ex.fly("near", logs[1])
+        assert second.result == "completed", second
+        ex.forget_alignment()  # what the daemon does when the heartbeat comes back
+        third = ex.fly("near", logs[2])
+        assert third.result == "completed", third
+    finally:
+        link.close()
+        fc.close()
+    origins = [out.summary["frame"]["origin_m"] for out in (first, second, third)]
+    assert origins[0] == pytest.approx([1.0, 2.0, -0.3])
+    assert origins[1] == origins[0]  # kept
+    # the second outbound leg starts where the vehicle sat (room x = 1 + east, y = 2 + north), not at the dock
+    start = json.loads((logs[1] / "plan-outbound.json").read_text())["path"][0]
+    assert start == pytest.approx([1.0 + sits_ned[1], 2.0 + sits_ned[0], 1.0], abs=0.02)
+    assert start[0] > 1.15
+    assert origins[2] != pytest.approx(origins[0], abs=1e-3)  # aligned afresh where it stood
+    texts = [json.loads(line)["message"] for line in (small_map.parent / "events.jsonl").read_text().splitlines()]
+    assert sum("frame aligned at the dock" in t for t in texts) == 2
+    assert sum("frame kept from an earlier flight" in t for t in texts) == 1
+    off = [t for t in texts if t.startswith("on the ground ") and "from the dock" in t]
+    assert off == [f"on the ground {np.hypot(sits_ned[0], sits_ned[1]):.2f} m from the dock, at "
+                   f"({start[0]:.2f}, {start[1]:.2f}): the outbound leg starts there"]
+    assert "frame forgotten: the next flight aligns at the dock again" in texts
