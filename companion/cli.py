@@ -165,7 +165,7 @@ class _Session:
                  clock: str = "wall"):
         self.cfg = cfg
         # the interpreter lock changes hands at least this often: a setpoint due while the mission, link or
-        # web thread runs Python waits for it at most about this long (docs/companion.md, "Timing")
+        # web thread runs Python waits for it at most about this long (docs/companion.md, config keys)
         sys.setswitchinterval(cfg.setpoints.gil_switch_interval_ms / 1000.0)
         autopilot_clock = AutopilotClock() if clock == "autopilot" else None
         self.clock: Clock = autopilot_clock or MonotonicClock()
