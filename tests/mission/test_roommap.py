@@ -119,6 +119,9 @@ def test_every_rule_names_file_key_and_value(label, data, expected):
     (b"room: {size: [1, 2, 3]}\n\xff\xfe", "is not UTF-8 text (byte 24)"),
     (b"", "is empty"),
     (b"# only a comment\n", "is empty"),
+    # a control character: PyYAML's reader refuses it before any mark is known
+    (b"room: {size: [6, 5, 2.5]}\x07\n",
+     "YAML error: unacceptable character #x0007: special characters are not allowed"),
     (b"room: {size: [.nan, 2, 3]}\n", "room.size[0]: must be finite (got nan)"),
 ])
 def test_broken_files(tmp_path, content, expected):
@@ -136,6 +139,11 @@ def test_missing_file_directory_and_oversized_file(tmp_path):
     with pytest.raises(MapError) as info:
         load_map(tmp_path)
     assert str(info.value) == f"{tmp_path}: is a directory, not a map file"
+    beside = tmp_path / "plain.txt"
+    beside.write_text("not a folder")
+    with pytest.raises(MapError) as info:  # any other OSError (here ENOTDIR; as root, permissions never fail)
+        load_map(beside / "m.yaml")
+    assert str(info.value) == f"{beside / 'm.yaml'}: cannot read: Not a directory"
     path = tmp_path / "big.yaml"
     path.write_text("room: {size: [6, 5, 2.5]}\n")  # 26 bytes
     with pytest.raises(MapError) as info:
