@@ -46,7 +46,9 @@ def flight_factory(tmp_path: Path, sitl_instance: int) -> Iterator[Callable[...,
     made: list[Flight] = []
 
     def make(map_path: str | Path, *sitl_args: str, config: dict[str, Any] | None = None) -> Flight:
-        f = Flight(tmp_path, sitl_instance, map_path, *sitl_args, config=config)
+        # in real time: the bridge publishes what changed every 0.5 s of wall time (a household's pace), and
+        # at 10x a 1 s hover lasts 0.1 s of it, so the state topic missed it (CI, 17 Dec)
+        f = Flight(tmp_path, sitl_instance, map_path, *sitl_args, config=config, clock="wall")
         made.append(f)
         return f
 
