@@ -11,16 +11,13 @@ applied by the mission thread at its next tick.
 
 from __future__ import annotations
 
-import functools
 import logging
 import queue
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any, cast
-
-import numpy as np
+from typing import Any
 
 from companion import failsafe as fs
 from companion import heap
@@ -43,13 +40,13 @@ from companion.dialects.base import Dialect, DialectError
 from companion.energy_meter import EnergyMeter
 from companion.failsafe_supervisor import FailsafeSupervisor
 from companion.flight_context import Flight, MissionAbort, Parts, PreflightError, vec3
-from companion.flight_summary import FlightSummary, LinkSummary, MissionResult, SetpointSummary
+from companion.flight_summary import FlightSummary, LinkSummary, MissionResult
 from companion.flightlog import EventLog
 from companion.ground import GroundTools
 from companion.interfaces import Link, Planner, TelemetrySource
 from companion.map_updates import MapHolder
 from companion.mission_state import AT_REST, MissionState, StateBoard
-from companion.planning import PlanningError, plan_leg
+from companion.planning import PlanningError, plan_leg, with_vehicle
 from companion.recorder import Ending, EnergySource, FlightRecorder
 from companion.sensing import SensingRuntime
 from companion.status import MissionStatus
@@ -63,7 +60,6 @@ from companion.supervisor import Liveness
 from mission.errors import MapError
 from mission.frames import FrameAlignment
 from mission.roommap import RoomMap
-from mission.vehicle import Vehicle
 
 from . import views
 
@@ -128,7 +124,7 @@ class Executor:
                         if cfg.sensing.enabled else None)
         self.parts = Parts(cfg, VehicleActions(link, telemetry, dialect, clock, self.stop), telemetry,
                            self.streamer, self.maps, self.board, self._commands, events, clock,
-                           _with_vehicle(planner, cfg.vehicle_model), self.stop, self.liveness, self.sensing)
+                           with_vehicle(planner, cfg.vehicle_model), self.stop, self.liveness, self.sensing)
         self.flight: Flight | None = None
         # the frame the first flight aligned at the dock, kept for the next ones (see forget_alignment)
         self.kept_alignment: FrameAlignment | None = None
@@ -249,14 +245,6 @@ class Executor:
             self.streamer.stop()
             return self._finish(f, MissionResult.ABORTED, EXIT_ABORTED, f"internal error: {type(exc).__name__}: {exc}")
 
-    def _write_sensing_log(self, f: Flight) -> None:
-        if self.sensing is None or f.log_dir is None:
-            return
-        try:
-            (Path(f.log_dir) / "sensing.csv").write_text(self.sensing.record.csv())
-        except OSError as exc:
-            self.events.emit("error", f"cannot write sensing.csv: {exc.strerror}")
-
     def _refuse(self, f: Flight, reason: str, code: int) -> Outcome:
         self.events.emit("error", f"refused: {reason}")
         self.streamer.stop()
@@ -283,33 +271,21 @@ class Executor:
         snap = f.snapshot()
         f.recorder.energy.update(snap)
         f.recorder.failsafes = list(f.failsafes.tripped)
-        sstats = self.streamer.stats()
-        intervals = np.abs(np.asarray(sstats.intervals_s) - self.streamer.period_s)
         lstats = self.link.stats()
         end = Ending(
             result=result, exit_code=code, reason=reason, final_state=state.value,
             duration_s=self.clock.now() - f.started_s, battery_pct_end=snap.battery_pct,
             frame_origin_m=None if f.alignment is None else vec3(f.alignment.origin_m),
             frame_yaw_deg=None if f.alignment is None else f.alignment.yaw_deg,
-            setpoints=SetpointSummary(
-                rate_hz=self.cfg.setpoints.rate_hz, sent=sstats.sent,
-                interval_error_p50_ms=float(np.percentile(intervals, 50) * 1e3) if len(intervals) else None,
-                interval_error_p99_ms=float(np.percentile(intervals, 99) * 1e3) if len(intervals) else None,
-                stalls=sstats.stalls, stalled_s=round(sstats.stalled_s, 3), keepalives=sstats.keepalives),
+            setpoints=self.streamer.summary(),
             link=LinkSummary(loss_pct=lstats.loss_pct, errors=lstats.errors, signing=lstats.signing))
         summary = f.recorder.summary(end, map_name=self.room_map.name, map_path=self.map_path,
                                      place=self.board.now.target, dialect=self.dialect.name)
         if self.sensing is not None:
             summary = replace(summary, sensing=self.sensing.record.summary())
-            self._write_sensing_log(f)
+            self.sensing.write_log(f.log_dir)
         self.events.emit("summary", f"{result.value}: {reason}", result=result.value, exit_reason=reason,
                          flown_length_m=summary.flown_length_m)
         self.board.set(state, f"{result.value}: {reason}")
         return Outcome(result, code, reason, summary)
 
-
-def _with_vehicle(planner: Planner, vehicle: Vehicle) -> Planner:
-    """The default planner with the configured vehicle model (vehicle.file) for its energy figures."""
-    if planner is plan_leg:
-        return cast(Planner, functools.partial(plan_leg, vehicle=vehicle))
-    return planner

@@ -6,9 +6,10 @@ straight line whose dense clearance is checked exactly like a real plan.
 
 from __future__ import annotations
 
+import functools
 import time
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
@@ -17,6 +18,9 @@ from companion.setpoints import LineTrajectory
 from mission.roommap import RoomMap
 from mission.safety import SafetyProfile
 from mission.vehicle import Vehicle
+
+if TYPE_CHECKING:
+    from companion.interfaces import Planner
 
 Vec3 = tuple[float, float, float]
 
@@ -173,3 +177,10 @@ def escape_start(room_map: Any, start_m: Vec3, profile: SafetyProfile, *, max_es
 
 def _fmt(p: Vec3) -> str:
     return "(" + ", ".join(f"{c:.2f}" for c in p) + ")"
+
+
+def with_vehicle(planner: Planner, vehicle: Vehicle) -> Planner:
+    """The default planner with the configured vehicle model (vehicle.file) for its energy figures."""
+    if planner is plan_leg:
+        return cast(Planner, functools.partial(plan_leg, vehicle=vehicle))
+    return planner

@@ -18,6 +18,7 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -149,6 +150,15 @@ class SensingRuntime:
             self.record = SenseRecord()
             self.last = None
             self._added = []
+
+    def write_log(self, log_dir: str | Path | None) -> None:
+        """This flight's ``sensing.csv`` in the flight's log folder (an error event if it cannot be written)."""
+        if log_dir is None:
+            return
+        try:
+            (Path(log_dir) / "sensing.csv").write_text(self.record.csv())
+        except OSError as exc:
+            self.events.emit("error", f"cannot write sensing.csv: {exc.strerror}")
 
     def reset_reaction(self) -> None:
         """Forget the hold/blocked history (the course changed: e.g. returning to the dock after a block)."""

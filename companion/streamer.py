@@ -13,7 +13,10 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any
 
+import numpy as np
+
 from companion.clock import Clock
+from companion.flight_summary import SetpointSummary
 from companion.interfaces import Link
 from companion.setpoints import RoomSetpoint, Source, to_mavlink
 from mission.frames import FrameAlignment
@@ -178,6 +181,15 @@ class Streamer:
             return StreamStats(self._sent, self._schedule.missed if self._schedule else 0, self._last_sent_s,
                                tuple(self._intervals[-self._keep:]), self.stalls, self.stalled_s,
                                self.keepalives)
+
+    def summary(self) -> SetpointSummary:
+        """This flight's stream in ``summary.json``: |interval - period| percentiles and the stalls."""
+        stats = self.stats()
+        errors_ms = np.abs(np.asarray(stats.intervals_s) - self.period_s) * 1e3
+        p50, p99 = (float(np.percentile(errors_ms, q)) for q in (50, 99)) if len(errors_ms) else (None, None)
+        return SetpointSummary(rate_hz=1.0 / self.period_s, sent=stats.sent, interval_error_p50_ms=p50,
+                               interval_error_p99_ms=p99, stalls=stats.stalls, stalled_s=round(stats.stalled_s, 3),
+                               keepalives=stats.keepalives)
 
     def streamed_for_s(self) -> float:
         return 0.0 if self.started_s is None or not self.running else self._clock.now() - self.started_s
