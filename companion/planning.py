@@ -182,5 +182,5 @@ def _fmt(p: Vec3) -> str:
 def with_vehicle(planner: Planner, vehicle: Vehicle) -> Planner:
     """The default planner with the configured vehicle model (vehicle.file) for its energy figures."""
     if planner is plan_leg:
-        return cast(Planner, functools.partial(plan_leg, vehicle=vehicle))
+        return cast("Planner", functools.partial(plan_leg, vehicle=vehicle))
     return planner

@@ -57,7 +57,7 @@ def retreat_setpoint(room_map: RoomMap, position_m: Vec3, person_xy_m: tuple[flo
                      person_velocity_xy_m_s: tuple[float, float], profile: SafetyProfile, distance_m: float,
                      keepouts: Sequence[Keepout] = (), moving_speed_m_s: float = 0.3,
                      velocity_m_s: Vec3 = (0.0, 0.0, 0.0), brake_accel_m_s2: float = 1.0,
-                     horizon_s: float = 2.0) -> Vec3 | None:
+                     horizon_s: float = 2.0, keep_side_of_xy_m: tuple[float, float] | None = None) -> Vec3 | None:
     """A point ``distance_m`` (or three quarters or half of it) away, never toward the person, free on the map.
 
     Candidates: the preferred direction, off the walking person's line (perpendicular to the velocity, on
@@ -74,6 +74,12 @@ def retreat_setpoint(room_map: RoomMap, position_m: Vec3, person_xy_m: tuple[flo
     the move shifted by that overshoot, so the braking and the shifted move must keep the map clearances
     too (measured: backing away at 0.8 m/s past the bedroom door, the straight move kept 0.39 m from the
     jamb; the vehicle, carried 0.2 m on by its speed, flew parallel to it and touched the jamb).
+
+    Off a walker's line, the side is the one of ``keep_side_of_xy_m`` (the retreat already being flown, see
+    :class:`~companion.perception.reaction.ReactionState`) or else the one the vehicle stops on (its braking
+    point): never the side of the vehicle's own position alone. (Measured: someone walked at 1.4 m/s straight
+    at a vehicle that straddled their line; their tracked position jittered 0.1 m either side of it, ten
+    retreats in 1.3 s alternated east and west, the vehicle stood still and they walked into it.)
     """
     x = np.asarray(position_m, dtype=float)
     p = np.asarray(person_xy_m, dtype=float)
@@ -82,16 +88,14 @@ def retreat_setpoint(room_map: RoomMap, position_m: Vec3, person_xy_m: tuple[flo
     away_norm = float(np.hypot(*away))
     away = away / away_norm if away_norm > 1e-6 else np.array([1.0, 0.0])
     speed = float(np.hypot(*v))
+    stop = braking_point(x, velocity_m_s, brake_accel_m_s2)
     if speed > moving_speed_m_s:
         perp = np.array([-v[1], v[0]]) / speed
-        side = float(perp @ away)
-        base = perp if side >= 0.0 else -perp
-        if abs(side) < 0.2:  # right on the person's line: pick the perpendicular that also backs off
-            base = perp if float(perp @ away) + 1e-9 >= 0.0 else -perp
+        side_of = stop[:2] if keep_side_of_xy_m is None else np.asarray(keep_side_of_xy_m, dtype=float)
+        base = perp if float(perp @ (side_of - p)) >= 0.0 else -perp
     else:
         base = away
     theta0 = math.atan2(base[1], base[0])
-    stop = braking_point(x, velocity_m_s, brake_accel_m_s2)
     carried = float(np.linalg.norm(stop - x)) > 0.01
     # the person's path over twice the horizon: a walker's whole pass by the vehicle
     swept_end = p + (v * 2.0 * horizon_s if speed > moving_speed_m_s else 0.0)

@@ -102,6 +102,10 @@ class ReactionState:
     clear_since_s: float | None = None
     blocked_since_s: float | None = None
     replanned_ids: frozenset[int] = frozenset()
+    # the retreat being flown (its setpoint, and when it was last decided): the next retreat within
+    # RETREAT_SIDE_MEMORY_S keeps to its side of the walker's line (see retreat_setpoint)
+    retreat_xy_m: tuple[float, float] | None = None
+    retreat_s: float | None = None
 
 
 @dataclass(frozen=True)
@@ -173,6 +177,7 @@ def _surface_m(tr: Track, x: np.ndarray, t: float, config: SensingConfig) -> flo
     return math.hypot(x[0] - p[0], x[1] - p[1]) - _radius(tr, config)
 
 
+RETREAT_SIDE_MEMORY_S = 3.0  # a retreat decided this recently sets the side of the next one
 APPROACH_EVIDENCE_M = 0.2  # a track not (yet) seen moving must have come this much closer since first seen
 
 
@@ -266,10 +271,14 @@ def decide(state: ReactionState, sit: Situation, config: SensingConfig, profile:
         tr = min(threats, key=lambda k: _surface_m(k, x, t, config))
         gap = _surface_m(tr, x, t, config)
         others = [k for k in keepouts if k.track_id != tr.track_id]
+        recent = state.retreat_s is not None and t - state.retreat_s <= RETREAT_SIDE_MEMORY_S
         target = retreat_setpoint(room_map, sit.position_m, tr.predicted_xy(t, config.coast_s), tr.velocity_xy_m_s,
                                   profile, config.retreat_distance_m, others, config.moving_speed_m_s,
-                                  sit.velocity_m_s, config.brake_accel_m_s2, config.person_horizon_s)
+                                  sit.velocity_m_s, config.brake_accel_m_s2, config.person_horizon_s,
+                                  keep_side_of_xy_m=state.retreat_xy_m if recent else None)
         st = blocked(state)
+        if target is not None:
+            st = replace(st, retreat_xy_m=(target[0], target[1]), retreat_s=t)
         if target is None:
             return done(Decision(Reaction.HOLD, SenseReason.CORNERED, f"cornered: person {gap:.1f} m away and no "
                                  "free direction to back away", 0.0), st)

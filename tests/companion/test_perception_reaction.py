@@ -148,6 +148,25 @@ def test_walking_person_retreat_goes_off_their_line():
     assert abs(decision.setpoint_m[1] - 3.0) >= 0.5  # sideways, off the line y = 3
 
 
+def test_a_walker_coming_straight_at_the_drone_is_sidestepped_to_one_side_only():
+    """Measured in SITL (apartment-crossing-fast, 1.4 m/s): someone walked straight at the drone along a line it
+    straddled. Their tracked position jittered 0.1 m either side of the line, so each tick took the other side
+    for "off their line": ten retreats in 1.3 s alternated east and west, the vehicle stood still at
+    0.1-0.3 m/s and they walked into it. Once a side is taken, the retreats keep to it."""
+    state, sides = ReactionState(), []
+    rng = np.random.default_rng(7)
+    for k in range(12):  # 12 ticks of 0.1 s: the walker 2.2 m -> 0.7 m south of the drone at (1.0, 3.0)
+        now = T + 0.1 * k
+        jitter = float(rng.choice([-0.08, 0.08]))
+        person = replace(track(1.0 + jitter, 0.8 + 0.125 * k, vy=1.25, kind=ObstacleKind.PERSON),
+                         last_seen_s=now, updated_s=now)
+        decision, state = decide(state, situation([person], path=None, now=now, last=0.0), CFG, NORMAL, ROOM)
+        assert decision.action is Reaction.RETREAT, decision
+        sides.append(np.sign(decision.setpoint_m[0] - 1.0))
+    assert len(set(sides)) == 1, sides
+    assert abs(decision.setpoint_m[0] - 1.0) >= 0.5  # and off their line x = 1
+
+
 def test_cornered():
     corner = (0.4, 0.4, 1.0)
     person = track(1.2, 1.2, vx=-0.8, vy=-0.8, kind=ObstacleKind.PERSON)
