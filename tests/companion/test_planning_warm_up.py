@@ -31,3 +31,27 @@ def test_a_failing_warm_up_is_swallowed(monkeypatch: pytest.MonkeyPatch):
 
     monkeypatch.setattr(planning, "plan_leg", refuse)
     assert planning.warm_up(load_map(ROOMS / "apartment.yaml"), PlannerSettings(), NORMAL) is None
+
+
+def test_the_default_planner_is_given_the_configured_vehicle_model():
+    from dataclasses import replace
+
+    from mission.vehicle import default_vehicle
+
+    model = default_vehicle()
+    heavier = replace(model, airframe=replace(model.airframe, mass_kg=model.airframe.mass_kg * 1.5))
+    apartment = load_map(ROOMS / "apartment.yaml")
+    dock, armchair = apartment.dock, apartment.resolve("armchair")
+    planned = planning.with_vehicle(planning.plan_leg, heavier)
+    light = planning.plan_leg(apartment, dock, armchair, PlannerSettings(), NORMAL)
+    heavy = planned(apartment, dock, armchair, PlannerSettings(), NORMAL)
+    assert heavy.energy_j > light.energy_j * 1.2  # the same path with 1.5 times the mass
+
+
+def test_another_planner_is_left_as_it_is():
+    def mine(*_args: object, **_kwargs: object) -> None:
+        return None
+
+    from mission.vehicle import default_vehicle
+
+    assert planning.with_vehicle(mine, default_vehicle()) is mine
