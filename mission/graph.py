@@ -75,7 +75,7 @@ def _grid_frame(field: ClearanceField, step_m: float) -> tuple[FloatArray, np.nd
     return origin, counts
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)  # a replan in flight must not hold the mission thread
 def _astar(free, penalty, h_weight, start, goal, neighbours, origin, step, threshold, cells, cnx, cny, cell_m, kind,
            ocx, ocy, cyaw, syaw, hx, hy, base, top, size_x, size_y, size_z, clearance, floor,
            influence):  # pragma: no cover
