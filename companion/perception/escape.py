@@ -24,26 +24,14 @@ RETREAT_SCALES = (1.0, 0.75, 0.5)
 RETREAT_TIE_M = 0.05  # retreat candidates this close in distance from the person's path count as equal
 
 
-def _segment(a: FloatArray, b: FloatArray) -> FloatArray:
-    n = max(2, int(math.ceil(float(np.linalg.norm(b - a)) / CHECK_STEP_M)) + 1)
-    return np.linspace(a, b, n)
-
-
 def move_is_free(room_map: RoomMap, start_m: FloatArray, end_m: FloatArray, profile: SafetyProfile,
                  keepouts: Sequence[Keepout] = (), no_overfly: bool = False) -> bool:
     """The straight move keeps the map clearances (with ``no_overfly``, the no-overfly columns too: where it
     ends is then a start the planner accepts), and ends outside every keep-out it did not start in."""
-    pts = _segment(np.asarray(start_m, float), np.asarray(end_m, float))
-    if float(np.min(room_map.clearance_margin(pts, profile))) < 0.0:
+    end = np.asarray(end_m, dtype=float)
+    if not _moves_free(room_map, np.asarray(start_m, dtype=float), end[None, :], profile, keepouts)[0]:
         return False
-    if no_overfly and float(np.min(room_map.planning_margin(pts[-1:], profile))) < 0.0:
-        return False
-    for k in keepouts:
-        a, b = np.asarray(k.a_xy_m, float), np.asarray(k.b_xy_m, float)
-        d = segment_distance(pts[:, :2], a, b)
-        if d[-1] < min(k.radius_m, d[0]):  # we may leave a keep-out we are in, never go deeper
-            return False
-    return True
+    return not no_overfly or float(room_map.planning_margin(end[None, :], profile)[0]) >= 0.0
 
 
 def braking_point(position_m: FloatArray, velocity_m_s: Vec3, brake_accel_m_s2: float) -> FloatArray:
@@ -97,30 +85,55 @@ def retreat_setpoint(room_map: RoomMap, position_m: Vec3, person_xy_m: tuple[flo
         base = away
     theta0 = math.atan2(base[1], base[0])
     carried = float(np.linalg.norm(stop - x)) > 0.01
+    # every candidate (direction, then distance, in order), never toward the person
+    ends = []
+    for off in RETREAT_OFFSETS_DEG:
+        th = theta0 + math.radians(off)
+        d = np.array([math.cos(th), math.sin(th)])
+        if float(d @ (p - x[:2])) > 0.0:
+            continue
+        for scale in RETREAT_SCALES:
+            end = x.copy()
+            end[:2] += distance_m * scale * d
+            ends.append(end)
+    if not ends:
+        return None
+    end_pts = np.asarray(ends)
+    free = _moves_free(room_map, x, end_pts, profile, keepouts)
+    if carried:  # braking to its stopping point, then the move shifted by the overshoot
+        free &= _moves_free(room_map, x, stop[None, :], profile)[0]
+        free &= _moves_free(room_map, stop, end_pts + (stop - x), profile)
+    startable = room_map.planning_margin(end_pts, profile) >= 0.0
     # the person's path over twice the horizon: a walker's whole pass by the vehicle
     swept_end = p + (v * 2.0 * horizon_s if speed > moving_speed_m_s else 0.0)
-    for no_overfly in (True, False):  # first where a plan may start (not over the dining table), then anywhere
-        best: tuple[float, FloatArray] | None = None
-        for off in RETREAT_OFFSETS_DEG:
-            th = theta0 + math.radians(off)
-            d = np.array([math.cos(th), math.sin(th)])
-            if float(d @ (p - x[:2])) > 0.0:  # never toward the person
-                continue
-            for scale in RETREAT_SCALES:
-                end = x.copy()
-                end[:2] += distance_m * scale * d
-                if not move_is_free(room_map, x, end, profile, keepouts, no_overfly):
-                    continue
-                if carried and not (move_is_free(room_map, x, stop, profile)
-                                    and move_is_free(room_map, stop, end + (stop - x), profile)):
-                    continue
-                gap = float(segment_distance(end[None, :2], p, swept_end)[0])
-                if best is None or gap > best[0] + RETREAT_TIE_M:
-                    best = (gap, end)
+    gaps = segment_distance(end_pts[:, :2], p, swept_end)
+    for usable in (free & startable, free):  # first where a plan may start (not over the dining table), then anywhere
+        best: tuple[float, int] | None = None
+        for i in np.flatnonzero(usable):
+            if best is None or gaps[i] > best[0] + RETREAT_TIE_M:
+                best = (float(gaps[i]), int(i))
         if best is not None:
-            end = best[1]
+            end = end_pts[best[1]]
             return (float(end[0]), float(end[1]), float(end[2]))
     return None
+
+
+def _moves_free(room_map: RoomMap, start_m: FloatArray, ends_m: FloatArray, profile: SafetyProfile,
+                keepouts: Sequence[Keepout] = ()) -> NDArray[np.bool_]:
+    """:func:`move_is_free` (without the no-overfly end check) for many straight moves at once, from
+    ``start_m`` to each row of ``ends_m``: one map query for all of them (a retreat decision tries up to 27
+    moves, and one query each cost 20 ms a decision)."""
+    ends = np.asarray(ends_m, dtype=float)
+    begins = np.broadcast_to(np.asarray(start_m, dtype=float), ends.shape)
+    n = max(2, int(math.ceil(float(np.max(np.linalg.norm(ends - begins, axis=1))) / CHECK_STEP_M)) + 1)
+    f = np.linspace(0.0, 1.0, n)
+    pts = begins[:, None, :] + f[None, :, None] * (ends - begins)[:, None, :]  # (moves, n, 3)
+    ok = np.min(room_map.clearance_margin(pts.reshape(-1, 3), profile).reshape(len(ends), n), axis=1) >= 0.0
+    for k in keepouts:
+        a, b = np.asarray(k.a_xy_m, float), np.asarray(k.b_xy_m, float)
+        d = segment_distance(pts[:, :, :2].reshape(-1, 2), a, b).reshape(len(ends), n)
+        ok &= ~(d[:, -1] < np.minimum(k.radius_m, d[:, 0]))  # we may leave a keep-out we are in, never go deeper
+    return ok
 
 
 def landing_spot(room_map: RoomMap, position_m: Vec3, profile: SafetyProfile, keepouts: Sequence[Keepout] = (),
