@@ -18,6 +18,12 @@ it was written to the socket), and gives the pooled p99 difference with a 90 % b
 resamples whole flights of each arm (a flight's intervals are not independent of each other).
 
     .venv/bin/python bench/web_jitter.py [--rounds 3] [--place armchair] [--instance 110] [--json out.json]
+        [--isolate] [--gil-ms 1.0] [--work DIR]
+
+With ``--isolate`` the daemon runs alone on the first CPU and the SITL and the clients on the others. On a real
+drone the phones are elsewhere; on this machine the clients' own Python (their asyncio loop, JSON parsing)
+otherwise competes with the daemon for the same two cores, and the bench then measures the clients' CPU as
+much as the server's.
 
 Instance 110 (tests/helpers/sitl.py's port arithmetic): UDP 14650, 14690, 18680, 24660, the page on 28110.
 """
@@ -194,6 +200,9 @@ def main() -> int:
     ap.add_argument("--json")
     ap.add_argument("--gil-ms", type=float, default=None,
                     help="the daemon's setpoints.gil_switch_interval_ms (default: the product's)")
+    ap.add_argument("--isolate", action="store_true",
+                    help="the daemon alone on CPU 0; the SITL and the clients (this process) on the others: on a "
+                         "real drone the phones are elsewhere, and what is measured is the page's server")
     ap.add_argument("--work", type=Path, default=None,
                     help="keep the daemon's logs and the flights' folders here (default: a temporary folder)")
     args = ap.parse_args()
@@ -201,6 +210,18 @@ def main() -> int:
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
     n = args.instance
     env = dict(os.environ, PYTHONPATH=str(ROOT))
+    daemon_cpus: set[int] | None = None
+    if args.isolate:
+        cpus = sorted(os.sched_getaffinity(0))
+        if len(cpus) < 2:
+            print("web_jitter: --isolate needs two CPUs or more", file=sys.stderr)
+            return 2
+        daemon_cpus = {cpus[0]}
+        os.sched_setaffinity(0, set(cpus[1:]))  # this process (the clients) and the SITL it starts
+
+    def pin() -> None:
+        assert daemon_cpus is not None
+        os.sched_setaffinity(0, daemon_cpus)
     with tempfile.TemporaryDirectory() as tmp_text:
         tmp = Path(tmp_text) if args.work is None else args.work
         tmp.mkdir(parents=True, exist_ok=True)
@@ -218,7 +239,7 @@ def main() -> int:
         daemon_out = open(tmp / "daemon.out", "wb")  # noqa: SIM115
         daemon = subprocess.Popen([sys.executable, "-m", "companion", "run", "--config", str(tmp / "c.yaml"), "--map",
                                    str(APARTMENT)], stdout=daemon_out, stderr=subprocess.STDOUT, cwd=ROOT, env=env,
-                                  start_new_session=True)
+                                  start_new_session=True, preexec_fn=None if daemon_cpus is None else pin)
         rows: list[dict[str, Any]] = []
         try:
             sock = str(tmp / "c.sock")
