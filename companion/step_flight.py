@@ -6,6 +6,7 @@ source is done and the vehicle is at the goal.
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 
@@ -36,7 +37,8 @@ from mission.errors import MapError
 from mission.roommap import RoomMap
 
 Vec3 = tuple[float, float, float]
-SETTLE_BEFORE_REPLAN_S = 1.5  # hold at most this long (until slower than 0.15 m/s) before replanning
+SETTLE_BEFORE_REPLAN_S = 2.0  # hold at most this long (until there and slower than 0.15 m/s) before replanning
+SETTLE_RADIUS_M = 0.05  # ... within this of the hold point
 RETREAT_MOVE_S = 2.0  # a retreat of retreat_distance_m (1 m) is flown in about this long
 ESCAPE_SPEED_M_S = 0.2  # out of an obstacle's buffer before a replan
 
@@ -163,30 +165,25 @@ def try_plan_from_here(f: Flight, goal: Vec3, reason: fs.Reason, detail: str, *,
     """:func:`plan_from_here` on ``room_map`` (default: the current map); with ``fail_ok`` a failure
     returns None instead of landing."""
     parts = f.parts
-    here = f.position()
-    parts.streamer.set_source(HoldSource(here, f.yaw_rad))
+    hold = f.position()
+    parts.streamer.set_source(HoldSource(hold, f.yaw_rad))
     f.set_state(MissionState.HOLDING, f"holding to replan ({detail})")
     f.set_failsafe(FailsafeStatus(reason=reason.value, action="replan", detail=detail))
-    settle_until = f.now() + SETTLE_BEFORE_REPLAN_S
-    while f.now() < settle_until:
-        snap = f.tick(Phase.HOLD)
-        v = snap.velocity_m_s or (0.0, 0.0, 0.0)
-        if float(np.linalg.norm(v)) < 0.15:
-            break
-        f.sleep(TICK_S)
     while True:
-        start = escape_to_free(f, f.position())
+        settle_at(f, hold)
+        start = escape_to_free(f, hold)
         t0 = f.now()
         compute_s: list[tuple[float, float]] = []
         try:
-            plan, moved = run_planner(f, room_map or parts.maps.room_map, start, goal, compute_s)
+            plan, moved_to = run_planner(f, room_map or parts.maps.room_map, start, goal, compute_s)
         except PlanningError as exc:
             failure: PlanningError | None = exc
-            plan, moved = None, False
+            plan, moved_to = None, None
         else:
             failure = None
-        if not moved:
+        if moved_to is None:
             break
+        hold = moved_to
     if failure is not None:
         f.emit("plan", f"replanning failed: {failure}", feasible=False)
         if fail_ok:
@@ -205,11 +202,28 @@ def try_plan_from_here(f: Flight, goal: Vec3, reason: fs.Reason, detail: str, *,
     return plan
 
 
+def settle_at(f: Flight, hold: Vec3) -> None:
+    """Hold at ``hold`` until the vehicle is there and slow (:data:`SETTLE_RADIUS_M`, 0.15 m/s), at most
+    :data:`SETTLE_BEFORE_REPLAN_S`. Slow alone is not settled: a vehicle stopping from 1 m/s overshoots its hold
+    point and is slowest at the far end of the overshoot, 0.15-0.2 m past it. Planned from there, it was back at
+    the hold point when the new leg began, 0.2 m off the new path: near a door frame the prediction (path plus
+    deviation) dipped into the clearance margin again, and three replans in a row each started from the far end
+    of an overshoot; 4 of 23 crossings landed with predicted_breach that way (bench/crossings.py, 17 Dec)."""
+    settle_until = f.now() + SETTLE_BEFORE_REPLAN_S
+    while f.now() < settle_until:
+        snap = f.tick(Phase.HOLD)
+        v = snap.velocity_m_s or (0.0, 0.0, 0.0)
+        p = snap.position_m or hold
+        if float(np.linalg.norm(v)) < 0.15 and math.dist(p, hold) <= SETTLE_RADIUS_M:
+            return
+        f.sleep(TICK_S)
+
+
 def run_planner(f: Flight, room_map: RoomMap, start: Vec3, goal: Vec3,
-                compute_s: list[tuple[float, float]] | None = None) -> tuple[Plan | None, bool]:
+                compute_s: list[tuple[float, float]] | None = None) -> tuple[Plan | None, Vec3 | None]:
     """Plan from ``start``; with sensing on, in a worker thread while the mission thread keeps ticking and
-    backs away from a person who comes at the vehicle (then the plan is stale: ``moved`` is True and the
-    plan None). Raises PlanningError. The planner's own compute, (wall seconds, CPU seconds of the thread
+    backs away from a person who comes at the vehicle (then the plan is stale: it returns no plan and where
+    the vehicle now holds). Raises PlanningError. The planner's own compute, (wall seconds, CPU seconds of the thread
     that ran it), is appended to ``compute_s``: the 1 s replanning target is a fact of the computer,
     whatever clock the flight runs on."""
     parts = f.parts
@@ -223,7 +237,7 @@ def run_planner(f: Flight, room_map: RoomMap, start: Vec3, goal: Vec3,
                 compute_s.append((time.perf_counter() - wall0, time.thread_time() - cpu0))
 
     if parts.sensing is None:
-        return call(), False
+        return call(), None
     box: list[Plan | Exception] = []
 
     def work() -> None:
@@ -234,21 +248,20 @@ def run_planner(f: Flight, room_map: RoomMap, start: Vec3, goal: Vec3,
 
     worker = threading.Thread(target=work, name="replan", daemon=True)
     worker.start()
-    moved = False
+    moved_to: Vec3 | None = None
     while worker.is_alive():
         # sense only: no failsafe checks while planning (as before; the planner thread also slows the link
         # reader, and a position that looked 1.2 s old once landed a healthy vehicle)
         d = f.sense(f.snapshot(), Phase.HOLD)
         if d is not None and d.action is Reaction.RETREAT and d.setpoint_m is not None:
-            back_away(f, Retreat(d.setpoint_m, d.detail))
-            moved = True
+            moved_to = back_away(f, Retreat(d.setpoint_m, d.detail))
         worker.join(TICK_S)
     result = box[0]
-    if moved:
-        return None, True
+    if moved_to is not None:
+        return None, moved_to
     if isinstance(result, Exception):
         raise result
-    return result, False
+    return result, None
 
 
 def escape_to_free(f: Flight, here: Vec3) -> Vec3:
