@@ -19,8 +19,9 @@ Rules, first match wins (every decision carries a :class:`SenseReason` and a hum
    ``resume_margin_m`` for ``resume_clear_s`` (hysteresis).
 7. No fresh data (``stale_s``) for the direction of travel: the speed is capped at ``creep_speed_m_s``.
 
-A HOLD or RETREAT also names the nearest person-like track within ``watch_range_m`` (``look_at_xy_m``), to
-which the streamer turns the nose while the setpoint stands still (:func:`_watched_person`).
+A HOLD or RETREAT, and a SLOW for a person at a crawl (:data:`WATCH_CRAWL_M_S`), also names the nearest
+person-like track within ``watch_range_m`` (``look_at_xy_m``), to which the streamer turns the nose while the
+setpoint stands (nearly) still (:func:`_watched_person`).
 """
 
 from __future__ import annotations
@@ -220,6 +221,10 @@ def _heading_observed(sit: Situation, config: SensingConfig) -> bool:
 
 
 WATCHING = frozenset({Reaction.HOLD, Reaction.RETREAT})  # decisions that turn the nose to the nearest person
+# ... and a SLOW for a person this slow: the crawl up to a hold. Measured (bench/crossings.py, 17 Dec): the
+# vehicle crawled at 0.06-0.12 m/s toward someone standing 60 deg off its nose, 0.95 m from their surface,
+# its nose on the path; they started to walk at it unseen, and it saw them again at 0.45 m, too late.
+WATCH_CRAWL_M_S = 0.15
 
 
 def _watched_person(gaps: list[tuple[float, Track]], t: float, config: SensingConfig
@@ -250,7 +255,9 @@ def decide(state: ReactionState, sit: Situation, config: SensingConfig, profile:
     watched = _watched_person(gaps, t, config)
 
     def done(d: Decision, st: ReactionState) -> tuple[Decision, ReactionState]:
-        look = watched if d.action in WATCHING else None
+        crawling = (d.action is Reaction.SLOW and d.reason is SenseReason.PERSON_AHEAD
+                    and d.speed_m_s <= WATCH_CRAWL_M_S)
+        look = watched if d.action in WATCHING or crawling else None
         return replace(d, nearest_person_m=nearest, look_at_xy_m=look), st
 
     def blocked(st: ReactionState) -> ReactionState:

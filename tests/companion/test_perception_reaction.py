@@ -276,6 +276,10 @@ def test_holding_or_backing_away_for_someone_turns_the_nose_to_them():
     assert backing.look_at_xy_m == pytest.approx(walker.predicted_xy(T, CFG.coast_s))
     slowed, _ = decide(ReactionState(), situation([track(3.0, 3.0)]), CFG, NORMAL, ROOM)
     assert slowed.action is Reaction.SLOW and slowed.look_at_xy_m is None
+    # the crawl up to a hold watches them (it stopped 60 deg from someone who then walked at it unseen)
+    crawl = next(d for d in (decide(ReactionState(), situation([track(x, 3.6)]), CFG, NORMAL, ROOM)[0]
+                             for x in np.arange(3.0, 1.9, -0.02)) if d.action is Reaction.SLOW and d.speed_m_s <= 0.15)
+    assert crawl.reason is SenseReason.PERSON_AHEAD and crawl.look_at_xy_m is not None
     far, _ = decide(ReactionState(), situation([track(2.0, 3.6)], path=None), CFG, NORMAL, ROOM)
     assert far.action is Reaction.GO and far.look_at_xy_m is None  # hovering: the place's own heading
     off, _ = decide(ReactionState(), situation([standing]), replace(CFG, watch_range_m=0.0), NORMAL, ROOM)
