@@ -17,6 +17,9 @@ planned passage, from an estimate of when the outbound leg starts), then stands 
     .venv/bin/python bench/crossings.py --crossings 200 --workers 2 [--sensor lidar360] [--speedup 1]
         [--baseline 2] [--seed 1] [--only 4,8,10] [--work /tmp/crossings] [--out bench/results]
 
+Ctrl-C or SIGTERM stops it cleanly: the missions in the air finish, the rest are dropped, and the report of
+what was flown is written as ``...-stopped-after-N``.
+
 Runs at ``--speedup 1`` by default: the reaction latency is a wall-clock fact and counts ``speedup`` times over
 in simulated time. Instances 170+ (ports by PX4's arithmetic, see companion/campaign/runner.py).
 """
@@ -26,6 +29,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import signal
 import sys
 import tempfile
 import time
@@ -167,8 +171,20 @@ def fly_plain(place: str, k: int, home: Home, instance: int, out: Path, speedup:
     return {"place": place, "sensing": sensing, "k": k, "record": asdict(rec)}
 
 
+class Interrupted(Exception):
+    """Ctrl-C or SIGTERM during :func:`run_pool`: ``done`` holds the missions that finished."""
+
+    def __init__(self, done: list[dict[str, Any]]):
+        super().__init__(f"interrupted after {len(done)} missions")
+        self.done = done
+
+
 def run_pool(jobs: list[Any], workers: int, instance0: int = INSTANCE0) -> list[dict[str, Any]]:
-    """Each job is ``fn(instance)``; worker w flies on instance ``instance0`` + w, one mission at a time."""
+    """Each job is ``fn(instance)``; worker w flies on instance ``instance0`` + w, one mission at a time.
+
+    Interrupted (Ctrl-C, SIGTERM), it lets the missions in the air finish (their SITL and companion are
+    stopped by the runner as usual, so nothing is left running), drops the ones not started, and raises
+    :class:`Interrupted` with every finished result, in job order."""
     from queue import Queue
 
     free: Queue[int] = Queue()
@@ -182,12 +198,19 @@ def run_pool(jobs: list[Any], workers: int, instance0: int = INSTANCE0) -> list[
         finally:
             free.put(instance)
 
-    done: list[dict[str, Any]] = []
-    with ThreadPoolExecutor(workers) as pool:
-        for i, result in enumerate(pool.map(one, jobs)):
-            done.append(result)
+    pool = ThreadPoolExecutor(workers)
+    futures = [pool.submit(one, job) for job in jobs]
+    try:
+        for i, fut in enumerate(futures):
+            fut.result()
             print(f"  {i + 1}/{len(jobs)}", flush=True)
-    return done
+    except KeyboardInterrupt:
+        print("  interrupted: the missions in the air finish, the others are dropped", flush=True)
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise Interrupted([f.result() for f in futures
+                           if f.done() and not f.cancelled() and f.exception() is None]) from None
+    pool.shutdown()
+    return [f.result() for f in futures]
 
 
 def report(crossings: list[dict[str, Any]], baseline: list[dict[str, Any]], args: argparse.Namespace,
@@ -267,19 +290,29 @@ def main(argv: list[str] | None = None) -> int:
                                                                                 args.start + args.crossings))
     drawn = [draw_crossing(i, args.seed, home.room_map, plans) for i in indices]
     t0 = time.monotonic()
+    stem = (f"crossings-{args.sensor}-s{args.seed}-n{args.crossings}" if not args.only
+            else f"crossings-{args.sensor}-s{args.seed}-only-{'-'.join(map(str, indices))}")
+    if args.start and not args.only:
+        stem += f"-from{args.start}"
+
+    def on_sigterm(*_: object) -> None:
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, on_sigterm)
     jobs: list[Any] = [lambda inst, c=c: fly_crossing(c, home, inst, args.work, args.speedup, sitl_args,
                                                      np.asarray(c.point_xy_m))
                        for c in drawn]
-    crossings = run_pool(jobs, args.workers, args.instance0)
+    try:
+        crossings = run_pool(jobs, args.workers, args.instance0)
+    except Interrupted as stopped:  # the report of what was flown, named for it; no baseline
+        args.crossings = len(stopped.done)
+        write_result(args, f"{stem}-stopped-after-{len(stopped.done)}", stopped.done, [], time.monotonic() - t0)
+        return 130
     base_jobs: list[Any] = [lambda inst, pl=pl, k=k, on=on: fly_plain(pl, k, home, inst, args.work, args.speedup,
                                                                        on, sitl_args)
                             for pl in sorted(plans) for k in range(args.baseline) for on in (True, False)]
     baseline = run_pool(base_jobs, args.workers, args.instance0) if base_jobs else []
     wall = time.monotonic() - t0
-    stem = (f"crossings-{args.sensor}-s{args.seed}-n{args.crossings}" if not args.only
-            else f"crossings-{args.sensor}-s{args.seed}-only-{'-'.join(map(str, indices))}")
-    if args.start and not args.only:
-        stem += f"-from{args.start}"
     write_result(args, stem, crossings, baseline, wall)
     return 0
 
