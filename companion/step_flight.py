@@ -208,7 +208,8 @@ def settle_at(f: Flight, hold: Vec3) -> None:
     point and is slowest at the far end of the overshoot, 0.15-0.2 m past it. Planned from there, it was back at
     the hold point when the new leg began, 0.2 m off the new path: near a door frame the prediction (path plus
     deviation) dipped into the clearance margin again, and three replans in a row each started from the far end
-    of an overshoot; 4 of 23 crossings landed with predicted_breach that way (bench/crossings.py, 17 Dec)."""
+    of an overshoot: 8 of 57 crossings landed with predicted_breach, 7 of them that way; with this, 2 of 79
+    (bench/crossings.py, seed 2, 17 Dec)."""
     settle_until = f.now() + SETTLE_BEFORE_REPLAN_S
     while f.now() < settle_until:
         snap = f.tick(Phase.HOLD)

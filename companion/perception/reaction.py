@@ -17,6 +17,9 @@ Rules, first match wins (every decision carries a :class:`SenseReason` and a hum
    person is swept along its velocity. A governed speed below ``hold_speed_m_s`` is a HOLD; after a hold the
    vehicle goes on only when the free distance has exceeded the stopping distance at cruise speed plus
    ``resume_margin_m`` for ``resume_clear_s`` (hysteresis).
+6a. Where the governor allows more: a person-like track within ``watch_range_m`` blocks the path ahead and is
+   walking (a track seen moving), or the governor is down to :data:`WATCH_APPROACH_M_S`: SLOW at
+   :data:`WATCH_CRAWL_M_S`, watching them (a forward camera keeps them in view; see below).
 7. No fresh data (``stale_s``) for the direction of travel: the speed is capped at ``creep_speed_m_s``.
 
 A HOLD or RETREAT, and a SLOW for a person at a crawl (:data:`WATCH_CRAWL_M_S`), also names the nearest
@@ -225,6 +228,14 @@ WATCHING = frozenset({Reaction.HOLD, Reaction.RETREAT})  # decisions that turn t
 # vehicle crawled at 0.06-0.12 m/s toward someone standing 60 deg off its nose, 0.95 m from their surface,
 # its nose on the path; they started to walk at it unseen, and it saw them again at 0.45 m, too late.
 WATCH_CRAWL_M_S = 0.15
+# A walking person in the way (rule 6a) is crawled past at WATCH_CRAWL_M_S and watched, whatever the governor
+# allows; someone standing in the way, once the governor is down to WATCH_APPROACH_M_S (the last half metre
+# or so before the hold). Measured (bench/crossings.py, 17 Dec): slowed to 0.3-0.5 m/s for a walker whose
+# swept keep-out crossed the path, the vehicle flew on with its nose on the path while they came from 67
+# degrees off it, unseen (their track coasting where last seen), and it saw them again 0.17 m away; and it
+# approached someone standing 60 degrees off its nose at 0.16-0.27 m/s, just above the crawl, and they walked
+# into it unseen. The nose turns at the autopilot's yaw rate (about 45 deg/s): the turn must start early.
+WATCH_APPROACH_M_S = 0.5
 
 
 def _watched_person(gaps: list[tuple[float, Track]], t: float, config: SensingConfig
@@ -346,6 +357,14 @@ def decide(state: ReactionState, sit: Situation, config: SensingConfig, profile:
                                  f"{config.resume_clear_s:.1f} s", 0.0, free_distance_m=free.distance_m),
                         replace(state, clear_since_s=since))
     state = replace(state, holding=False, clear_since_s=None, blocked_since_s=None)
+
+    # 6a. someone walking in the way, or the last part of the approach to someone standing: crawl, watching them
+    walking = (blocker is not None and blocker.kind is ObstacleKind.PERSON
+               and blocker.speed_m_s > config.moving_speed_m_s)
+    if (blocker is not None and blocker.kind.person_like and watched is not None and speed > WATCH_CRAWL_M_S
+            and (walking or speed <= WATCH_APPROACH_M_S)):
+        return done(Decision(Reaction.SLOW, SenseReason.PERSON_AHEAD, f"crawling, watching them: {ahead}",
+                             WATCH_CRAWL_M_S, free_distance_m=free.distance_m), state)
 
     # 7. no data for the direction of travel
     if not _heading_observed(sit, config) and speed > config.creep_speed_m_s:

@@ -167,6 +167,32 @@ def test_a_walker_coming_straight_at_the_drone_is_sidestepped_to_one_side_only()
     assert abs(decision.setpoint_m[0] - 1.0) >= 0.5  # and off their line x = 1
 
 
+def test_someone_walking_in_the_way_is_crawled_past_and_watched():
+    """A walker whose swept keep-out crosses the path ahead, off the nose: a crawl (0.15 m/s) with the nose on
+    them, where the governor alone would fly on at 0.3-0.9 m/s with the nose on the path and lose them (bench
+    /crossings.py: one came from 67 degrees off the nose, unseen, and was seen again 0.17 m away). Someone
+    standing on the path: only the last of the approach (the governor at 0.5 m/s or less)."""
+    from companion.perception.reaction import WATCH_CRAWL_M_S
+
+    walker = track(3.4, 4.4, vx=-0.3, vy=-1.1, kind=ObstacleKind.PERSON)  # 2.4 m ahead and 1.4 m to the left
+    crawl, _ = decide(ReactionState(), situation([walker]), CFG, NORMAL, ROOM)
+    assert (crawl.action, crawl.reason) == (Reaction.SLOW, SenseReason.PERSON_AHEAD), crawl
+    assert crawl.speed_m_s == pytest.approx(WATCH_CRAWL_M_S)
+    assert crawl.look_at_xy_m is not None
+    governed, _ = decide(ReactionState(), situation([walker]), replace(CFG, watch_range_m=0.0), NORMAL, ROOM)
+    assert governed.action in (Reaction.SLOW, Reaction.GO) and governed.speed_m_s > 0.3  # what it did before
+    assert governed.look_at_xy_m is None
+    beside = track(3.4, 4.4)  # standing there: their keep-out is clear of the path
+    stood, _ = decide(ReactionState(), situation([beside]), CFG, NORMAL, ROOM)
+    assert stood.speed_m_s > 0.3 and stood.look_at_xy_m is None
+    # someone standing on the path: the governor's approach, then the last of it at a crawl, watching them
+    far, _ = decide(ReactionState(), situation([track(3.0, 3.0)]), CFG, NORMAL, ROOM)
+    assert far.speed_m_s > 0.5 and far.look_at_xy_m is None
+    near, _ = decide(ReactionState(), situation([track(2.6, 3.0)]), CFG, NORMAL, ROOM)
+    assert near.action is Reaction.SLOW and near.speed_m_s == pytest.approx(WATCH_CRAWL_M_S)
+    assert near.look_at_xy_m == pytest.approx((2.6, 3.0))
+
+
 def test_cornered():
     corner = (0.4, 0.4, 1.0)
     person = track(1.2, 1.2, vx=-0.8, vy=-0.8, kind=ObstacleKind.PERSON)
