@@ -4,8 +4,10 @@ Each crossing is one mission (SITL + ``companion fly --clock autopilot`` + the i
 campaign's runner): dock -> a random place -> dock, with one person who walks once across the outbound path
 at a random point of it (25-75 % of its length), a random angle to it (45-90 degrees, either side), a random
 speed (1.0-1.4 m/s) and a random timing (reaching the crossing point 3 s before to 3 s after the drone's
-planned passage, from an estimate of when the outbound leg starts), then stands at the end of the walk
-(1.8-2.5 m from the path, in free space). Reported per crossing and in all:
+passage, measured on one flight per place with nobody there before the crossings; ``--no-calibrate``: from
+an estimate of when the outbound leg starts, which ran 7-13 s early), then stands at the end of the walk
+(1.8-2.5 m from the path, in free space). The report's "timing as flown" says how close the walks came.
+Reported per crossing and in all:
 
 - contacts (the watcher's unsafe-by-person verdict; target 0) and the outcome table;
 - the least distance from the vehicle's centre to the person's surface (the watcher's own account);
@@ -15,7 +17,7 @@ planned passage, from an estimate of when the outbound leg starts), then stands 
   sensing on and N with it off, no person; target <= 5 %).
 
     .venv/bin/python bench/crossings.py --crossings 200 --workers 2 [--sensor lidar360] [--speedup 1]
-        [--baseline 2] [--seed 1] [--only 4,8,10] [--work /tmp/crossings] [--out bench/results]
+        [--baseline 2] [--seed 1] [--only 4,8,10] [--no-calibrate] [--work /tmp/crossings] [--out bench/results]
 
 Ctrl-C or SIGTERM stops it cleanly: the missions in the air finish, the rest are dropped, and the report of
 what was flown is written as ``...-stopped-after-N``.
@@ -55,8 +57,41 @@ INSTANCE0 = 170
 PERSON_RADIUS_M = 0.25
 PERSON_HEIGHT_M = 1.7
 # SITL start to the outbound leg's first setpoint (preflight, arming, the 1 m takeoff), simulated seconds,
-# measured on the watcher's track (armed at 15 s, the outbound leg about 8 s later); the +-3 s covers its spread
+# measured on the watcher's track (armed at 15 s, the outbound leg about 8 s later). Used only with
+# --no-calibrate: the flights ran 7-13 s later than this plus the planned time in the median (17 Dec), so the
+# walks mostly came long before the vehicle. By default each place is flown once with nobody there first and
+# the walks are timed from the vehicle's measured passage (Calibration).
 OUTBOUND_STARTS_S = 23.5
+
+
+class Calibration:
+    """When the vehicle passes each point of the way out to each place, from one flight per place with nobody
+    there (sensing on, the same speed-up): the watcher's airborne track up to its first arrival at the place."""
+
+    def __init__(self, tracks: dict[str, np.ndarray]):
+        self.tracks = tracks  # place -> (N, 3): boot s, x, y of the way out
+
+    @classmethod
+    def from_folders(cls, folders: dict[str, Path], room: RoomMap) -> Calibration:
+        tracks = {}
+        for place, folder in folders.items():
+            try:
+                rows = np.loadtxt(folder / "watcher-samples.csv", delimiter=",", skiprows=1, ndmin=2)
+            except (OSError, ValueError):
+                continue
+            air = rows[(rows[:, 4] > 0) & (rows[:, 3] > 0.3)] if len(rows) else rows
+            goal = np.asarray(room.places[place][:2], dtype=float)
+            there = np.flatnonzero(np.hypot(air[:, 1] - goal[0], air[:, 2] - goal[1]) < 0.3)
+            if len(there):
+                tracks[place] = air[: int(there[0]) + 1, :3]
+        return cls(tracks)
+
+    def passage_s(self, place: str, point_xy: np.ndarray) -> float | None:
+        track = self.tracks.get(place)
+        if track is None or not len(track):
+            return None
+        k = int(np.argmin(np.hypot(track[:, 1] - point_xy[0], track[:, 2] - point_xy[1])))
+        return float(track[k, 0])
 
 
 @dataclass(frozen=True)
@@ -97,7 +132,8 @@ def _walk_free(room: RoomMap, a: np.ndarray, b: np.ndarray) -> bool:
     return bool(np.all(room.surface_distance(pts3) > PERSON_RADIUS_M + 0.05))
 
 
-def draw_crossing(index: int, seed: int, room: RoomMap, plans: dict[str, Any]) -> Crossing:
+def draw_crossing(index: int, seed: int, room: RoomMap, plans: dict[str, Any],
+                  calibration: Calibration | None = None) -> Crossing:
     rng = np.random.default_rng([seed, index])
     places = sorted(plans)
     while True:
@@ -119,7 +155,8 @@ def draw_crossing(index: int, seed: int, room: RoomMap, plans: dict[str, Any]) -
             continue  # a walk through the sofa or a wall: draw again
         speed = round(float(rng.uniform(1.0, 1.4)), 2)
         offset = round(float(rng.uniform(-3.0, 3.0)), 2)
-        passage_s = OUTBOUND_STARTS_S + float(traj.time_s[i])
+        measured = None if calibration is None else calibration.passage_s(place, point)
+        passage_s = measured if measured is not None else OUTBOUND_STARTS_S + float(traj.time_s[i])
         start_s = max(0.0, passage_s + offset - before / speed)
         person = PersonWalk((round(float(start[0]), 3), round(float(start[1]), 3)),
                             (round(float(end[0]), 3), round(float(end[1]), 3)), speed, round(start_s, 2),
@@ -270,6 +307,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--start", type=int, default=0,
                    help="the first index of the draw: --crossings 100 --start 100 flies indices 100-199 (one "
                         "half of a 200-crossing run on a second bench; --merge reports the halves together)")
+    p.add_argument("--calibrate", action=argparse.BooleanOptionalAction, default=True,
+                   help="first fly each place once with nobody there and time the walks from the measured passage")
     p.add_argument("--only", default="", help="fly only these crossing indices of the draw (e.g. 4,8,10: a replay)")
     p.add_argument("--merge", type=Path, nargs="+", default=None,
                    help="fly nothing: report the crossings of these result .json files together (wall time: "
@@ -288,7 +327,15 @@ def main(argv: list[str] | None = None) -> int:
     sitl_args = ("--sensor", args.sensor)
     indices = [int(i) for i in args.only.split(",") if i.strip()] or list(range(args.start,
                                                                                 args.start + args.crossings))
-    drawn = [draw_crossing(i, args.seed, home.room_map, plans) for i in indices]
+    calibration = None
+    if args.calibrate:
+        cal_jobs: list[Any] = [lambda inst, pl=pl: fly_plain(pl, 0, home, inst, args.work / "calibration",
+                                                            args.speedup, True, sitl_args) for pl in sorted(plans)]
+        run_pool(cal_jobs, args.workers, args.instance0)
+        calibration = Calibration.from_folders(
+            {pl: args.work / "calibration" / f"baseline-{pl}-sensing-0" for pl in plans}, home.room_map)
+        print(f"  calibrated: {', '.join(sorted(calibration.tracks))} (of {', '.join(sorted(plans))})", flush=True)
+    drawn = [draw_crossing(i, args.seed, home.room_map, plans, calibration) for i in indices]
     t0 = time.monotonic()
     stem = (f"crossings-{args.sensor}-s{args.seed}-n{args.crossings}" if not args.only
             else f"crossings-{args.sensor}-s{args.seed}-only-{'-'.join(map(str, indices))}")
