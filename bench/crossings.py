@@ -64,6 +64,17 @@ PERSON_HEIGHT_M = 1.7
 OUTBOUND_STARTS_S = 23.5
 
 
+def airborne_track(folder: Path) -> np.ndarray | None:
+    """The watcher's samples of a flight while armed and above 0.3 m: (N, 5) boot s, x, y, z, armed; None
+    when there are none."""
+    try:
+        rows = np.loadtxt(folder / "watcher-samples.csv", delimiter=",", skiprows=1, ndmin=2)
+    except (OSError, ValueError):
+        return None
+    air = rows[(rows[:, 4] > 0) & (rows[:, 3] > 0.3)] if len(rows) else rows
+    return air if len(air) else None
+
+
 class Calibration:
     """When the vehicle passes each point of the way out to each place, from one flight per place with nobody
     there (sensing on, the same speed-up): the watcher's airborne track up to its first arrival at the place."""
@@ -75,11 +86,9 @@ class Calibration:
     def from_folders(cls, folders: dict[str, Path], room: RoomMap) -> Calibration:
         tracks = {}
         for place, folder in folders.items():
-            try:
-                rows = np.loadtxt(folder / "watcher-samples.csv", delimiter=",", skiprows=1, ndmin=2)
-            except (OSError, ValueError):
+            air = airborne_track(folder)
+            if air is None:
                 continue
-            air = rows[(rows[:, 4] > 0) & (rows[:, 3] > 0.3)] if len(rows) else rows
             goal = np.asarray(room.places[place][:2], dtype=float)
             there = np.flatnonzero(np.hypot(air[:, 1] - goal[0], air[:, 2] - goal[1]) < 0.3)
             if len(there):
@@ -176,12 +185,8 @@ def _latency(folder: Path) -> tuple[int, float | None, float | None]:
 def realised_offset_s(c: Crossing, folder: Path, point_xy: np.ndarray) -> float | None:
     """When the person reached the crossing point minus when the vehicle passed closest to it (simulated s,
     from the watcher's track); None without an airborne track."""
-    try:
-        rows = np.loadtxt(folder / "watcher-samples.csv", delimiter=",", skiprows=1, ndmin=2)
-    except (OSError, ValueError):
-        return None
-    air = rows[(rows[:, 4] > 0) & (rows[:, 3] > 0.3)] if len(rows) else rows
-    if not len(air):
+    air = airborne_track(folder)
+    if air is None:
         return None
     k = int(np.argmin(np.hypot(air[:, 1] - point_xy[0], air[:, 2] - point_xy[1])))
     a = np.asarray(c.person.a_xy_m)
