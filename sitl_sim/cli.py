@@ -21,12 +21,13 @@ from mission.vehicle import DEFAULT_VEHICLE_FILE, load_vehicle
 from . import faults as faults_mod
 from .argtypes import int_in, number
 from .commander import Commander, CommanderConfig
-from .endpoint import Endpoint, Ports, UdpEndpoint
+from .endpoint import Endpoint, Ports
 from .faults import FaultPlan, FaultSpecError, displaced_map
 from .modes import DIALECTS
 from .sensors import options as sensing
 from .signing import SigningKeyError, load_key, signing_timestamp_now
 from .types import VehicleModel
+from .udp import UdpEndpoint
 from .world import with_extras
 
 PROG = "sitl-sim"
