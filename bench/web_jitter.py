@@ -18,7 +18,11 @@ it was written to the socket), and gives the pooled p99 difference with a 90 % b
 resamples whole flights of each arm (a flight's intervals are not independent of each other).
 
     .venv/bin/python bench/web_jitter.py [--rounds 3] [--place armchair] [--instance 110] [--json out.json]
-        [--isolate] [--gil-ms 1.0] [--work DIR]
+        [--isolate] [--gil-ms 1.0] [--flights-per-sitl 20] [--work DIR]
+
+The SITL's pack does not charge on the dock, so the SITL and the daemon are started afresh every
+``--flights-per-sitl`` flights (whole rounds). A flight the daemon refuses (its pre-flight checks) ends the
+run there, and what was flown before it is reported.
 
 With ``--isolate`` the daemon runs alone on the first CPU and the SITL and the clients on the others. On a real
 drone the phones are elsewhere; on this machine the clients' own Python (their asyncio loop, JSON parsing)
@@ -67,11 +71,27 @@ def _wait(cond: Any, timeout_s: float, what: str) -> None:
         time.sleep(0.1)
 
 
-def _state(sock: str) -> str:
+def _status(sock: str) -> dict[str, Any]:
     try:
-        return str(request(sock, {"cmd": "status"}, 2.0)["status"]["state"])
+        return dict(request(sock, {"cmd": "status"}, 2.0)["status"])
     except (OSError, ValueError, KeyError):
-        return "?"
+        return {}
+
+
+def _state(sock: str) -> str:
+    return str(_status(sock).get("state", "?"))
+
+
+class Refused(RuntimeError):
+    """The daemon would not fly (its pre-flight checks: a drained pack, a failsafe left active)."""
+
+
+def _outbound_or_refused(sock: str) -> bool:
+    status = _status(sock)
+    message = str(status.get("message", ""))
+    if status.get("state") == "idle" and message.startswith("refused"):
+        raise Refused(message)
+    return status.get("state") == "outbound"
 
 
 class Clients:
@@ -130,6 +150,9 @@ class Clients:
 
 
 PERIOD_S = 0.05  # the daemon's default 20 Hz stream
+# The SITL's pack does not charge on the dock: after 22 flights to the armchair it was at 22 % and the daemon
+# refused the 23rd (the mission's energy above the 20 % reserve). Twenty flights per pack, then a fresh SITL.
+FLIGHTS_PER_PACK = 20
 STREAM_GAP_S = 0.5  # a longer gap between two sends is the stream stopped and started again, not an interval
 
 
@@ -177,7 +200,7 @@ def fly_once(sock: str, daemon_pid: int, logs: Path, place: str) -> dict[str, An
     reply = request(sock, {"cmd": "goto", "place": place})
     if not reply.get("ok"):
         raise RuntimeError(f"goto refused: {reply}")
-    _wait(lambda: _state(sock) == "outbound", 300, "the outbound leg")
+    _wait(lambda: _outbound_or_refused(sock), 300, "the outbound leg")
     t0, c0 = time.monotonic(), _proc_cpu_s(daemon_pid)
     _wait(lambda: _state(sock) in ("landing", "completed", "aborted", "failed", "idle"), 300, "the landing")
     t1, c1 = time.monotonic(), _proc_cpu_s(daemon_pid)
@@ -192,6 +215,67 @@ def fly_once(sock: str, daemon_pid: int, logs: Path, place: str) -> dict[str, An
             "interval_errors_ms": tlog_interval_errors_ms(folder / "flight.tlog")}
 
 
+def fly_session(args: argparse.Namespace, tmp: Path, flights: list[tuple[int, str]],
+                pin: Any) -> tuple[list[dict[str, Any]], str | None]:
+    """One SITL (a full pack) and one daemon; fly ``flights`` (round, arm) in order; stop both. Returns the
+    flights flown and, when the daemon refused one (its pre-flight checks), why; the rest are not flown."""
+    n = args.instance
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    tmp.mkdir(parents=True, exist_ok=True)
+    port = 28000 + n
+    cfg = {"link": {"connect": f"udpin:127.0.0.1:{14540 + n}"}, "control": {"socket": str(tmp / "c.sock")},
+           "logs": {"dir": str(tmp / "logs")}, "mission": {"hover_s": 1.0},
+           "web": {"listen": f"127.0.0.1:{port}", "token_file": str(tmp / "web-token")}}
+    if args.gil_ms is not None:
+        cfg["setpoints"] = {"gil_switch_interval_ms": args.gil_ms}
+    (tmp / "c.yaml").write_text(yaml.safe_dump(cfg))
+    sitl_log = open(tmp / "sitl.log", "wb")  # noqa: SIM115
+    sitl = subprocess.Popen([sys.executable, "-m", "sitl_sim", "--map", str(APARTMENT), "--instance", str(n),
+                             "--gcs-port", str(24550 + n)], stdout=sitl_log, stderr=sitl_log, cwd=ROOT, env=env,
+                            start_new_session=True)
+    daemon_out = open(tmp / "daemon.out", "wb")  # noqa: SIM115
+    daemon = subprocess.Popen([sys.executable, "-m", "companion", "run", "--config", str(tmp / "c.yaml"), "--map",
+                               str(APARTMENT)], stdout=daemon_out, stderr=subprocess.STDOUT, cwd=ROOT, env=env,
+                              start_new_session=True, preexec_fn=pin)
+    rows: list[dict[str, Any]] = []
+    refused: str | None = None
+    try:
+        sock = str(tmp / "c.sock")
+        _wait(lambda: os.path.exists(sock) and (tmp / "web-token").exists(), 90, "the daemon")
+        _wait(lambda: request(sock, {"cmd": "status"})["status"]["link"]["connected"], 60, "the link")
+        token = (tmp / "web-token").read_text().strip()
+        url = f"http://127.0.0.1:{port}/"
+        for i, arm in flights:
+            if arm == "web":
+                with Clients(url, token) as clients:
+                    row = fly_once(sock, daemon.pid, tmp / "logs", args.place)
+                row["ws_messages"], row["polls"] = clients.messages, clients.polls
+            else:
+                row = fly_once(sock, daemon.pid, tmp / "logs", args.place)
+            row["arm"], row["round"] = arm, i
+            rows.append(row)
+            reason = "" if row["result"] == "completed" else f" ({row['exit_reason']})"
+            print(f"round {i} {arm:4s}: {row['result']:9s}{reason} p50 {row['p50_ms']:.3f} ms"
+                  f"  p99 {row['p99_ms']:.3f} ms"
+                  f"  CPU {row['cpu_pct_of_one_core_while_flying']:.1f} %"
+                  + (f"  ({row['ws_messages']} WebSocket messages, {row['polls']} plan requests)"
+                     if arm == "web" else ""), flush=True)
+    except Refused as exc:
+        refused = str(exc)
+    finally:
+        for p in (daemon, sitl):
+            if p.poll() is None:
+                os.killpg(p.pid, signal.SIGTERM)
+        for p in (daemon, sitl):
+            try:
+                p.wait(60)
+            except subprocess.TimeoutExpired:
+                os.killpg(p.pid, signal.SIGKILL)
+        sitl_log.close()
+        daemon_out.close()
+    return rows, refused
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rounds", type=int, default=3, help="flights per arm (alternating)")
@@ -203,13 +287,13 @@ def main() -> int:
     ap.add_argument("--isolate", action="store_true",
                     help="the daemon alone on CPU 0; the SITL and the clients (this process) on the others: on a "
                          "real drone the phones are elsewhere, and what is measured is the page's server")
+    ap.add_argument("--flights-per-sitl", type=int, default=FLIGHTS_PER_PACK,
+                    help="restart the SITL (a full pack) and the daemon after this many flights")
     ap.add_argument("--work", type=Path, default=None,
                     help="keep the daemon's logs and the flights' folders here (default: a temporary folder)")
     args = ap.parse_args()
     # a SIGTERM (kill, timeout) unwinds like Ctrl-C, through the finally below that stops the SITL and daemon
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
-    n = args.instance
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
     daemon_cpus: set[int] | None = None
     if args.isolate:
         cpus = sorted(os.sched_getaffinity(0))
@@ -222,58 +306,23 @@ def main() -> int:
     def pin() -> None:
         assert daemon_cpus is not None
         os.sched_setaffinity(0, daemon_cpus)
+
+    flights = [(i, arm) for i in range(args.rounds) for arm in (("none", "web") if i % 2 == 0 else ("web", "none"))]
+    per_sitl = max(2, args.flights_per_sitl - args.flights_per_sitl % 2)  # whole rounds: the arms stay balanced
+    rows: list[dict[str, Any]] = []
     with tempfile.TemporaryDirectory() as tmp_text:
-        tmp = Path(tmp_text) if args.work is None else args.work
-        tmp.mkdir(parents=True, exist_ok=True)
-        port = 28000 + n
-        cfg = {"link": {"connect": f"udpin:127.0.0.1:{14540 + n}"}, "control": {"socket": str(tmp / "c.sock")},
-               "logs": {"dir": str(tmp / "logs")}, "mission": {"hover_s": 1.0},
-               "web": {"listen": f"127.0.0.1:{port}", "token_file": str(tmp / "web-token")}}
-        if args.gil_ms is not None:
-            cfg["setpoints"] = {"gil_switch_interval_ms": args.gil_ms}
-        (tmp / "c.yaml").write_text(yaml.safe_dump(cfg))
-        sitl_log = open(tmp / "sitl.log", "wb")  # noqa: SIM115
-        sitl = subprocess.Popen([sys.executable, "-m", "sitl_sim", "--map", str(APARTMENT), "--instance", str(n),
-                                 "--gcs-port", str(24550 + n)], stdout=sitl_log, stderr=sitl_log, cwd=ROOT, env=env,
-                                start_new_session=True)
-        daemon_out = open(tmp / "daemon.out", "wb")  # noqa: SIM115
-        daemon = subprocess.Popen([sys.executable, "-m", "companion", "run", "--config", str(tmp / "c.yaml"), "--map",
-                                   str(APARTMENT)], stdout=daemon_out, stderr=subprocess.STDOUT, cwd=ROOT, env=env,
-                                  start_new_session=True, preexec_fn=None if daemon_cpus is None else pin)
-        rows: list[dict[str, Any]] = []
-        try:
-            sock = str(tmp / "c.sock")
-            _wait(lambda: os.path.exists(sock) and (tmp / "web-token").exists(), 90, "the daemon")
-            _wait(lambda: request(sock, {"cmd": "status"})["status"]["link"]["connected"], 60, "the link")
-            token = (tmp / "web-token").read_text().strip()
-            url = f"http://127.0.0.1:{port}/"
-            for i in range(args.rounds):
-                for arm in (("none", "web") if i % 2 == 0 else ("web", "none")):
-                    if arm == "web":
-                        with Clients(url, token) as clients:
-                            row = fly_once(sock, daemon.pid, tmp / "logs", args.place)
-                        row["ws_messages"], row["polls"] = clients.messages, clients.polls
-                    else:
-                        row = fly_once(sock, daemon.pid, tmp / "logs", args.place)
-                    row["arm"], row["round"] = arm, i
-                    rows.append(row)
-                    reason = "" if row["result"] == "completed" else f" ({row['exit_reason']})"
-                    print(f"round {i} {arm:4s}: {row['result']:9s}{reason} p50 {row['p50_ms']:.3f} ms"
-                          f"  p99 {row['p99_ms']:.3f} ms"
-                          f"  CPU {row['cpu_pct_of_one_core_while_flying']:.1f} %"
-                          + (f"  ({row['ws_messages']} WebSocket messages, {row['polls']} plan requests)"
-                             if arm == "web" else ""), flush=True)
-        finally:
-            for p in (daemon, sitl):
-                if p.poll() is None:
-                    os.killpg(p.pid, signal.SIGTERM)
-            for p in (daemon, sitl):
-                try:
-                    p.wait(60)
-                except subprocess.TimeoutExpired:
-                    os.killpg(p.pid, signal.SIGKILL)
-            sitl_log.close()
-            daemon_out.close()
+        work = Path(tmp_text) if args.work is None else args.work
+        for k in range(0, len(flights), per_sitl):
+            tmp = work / f"sitl-{k // per_sitl}" if len(flights) > per_sitl else work
+            flown, refused = fly_session(args, tmp, flights[k:k + per_sitl], None if daemon_cpus is None else pin)
+            rows += flown
+            if refused is not None:
+                print(f"web_jitter: the daemon refused a flight ({refused}); reporting the {len(rows)} flown "
+                      "before it", file=sys.stderr)
+                break
+    if not all(any(r["arm"] == arm for r in rows) for arm in ("none", "web")):
+        print("web_jitter: no flight of one of the arms: nothing to compare", file=sys.stderr)
+        return 1
 
     def med(arm: str, key: str) -> float:
         return statistics.median(r[key] for r in rows if r["arm"] == arm)

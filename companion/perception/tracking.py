@@ -2,8 +2,14 @@
 
 Clustering: single-linkage Euclidean clustering, two returns closer than ``cluster_gap_m`` share a cluster.
 A scan sees only the near side of an object: the width ``w`` is the largest distance between two of its
-returns, the radius ``w / 2``, and the centre lies ``r`` behind the nearest return, away from the sensor (for
-a round object the nearest point faces the sensor; it moves less with the viewpoint than the centroid).
+returns, the radius ``w / 2``, and the centre lies ``r`` beyond the nearest return's range (for a round
+object the nearest point faces the sensor; it moves less with the viewpoint than the centroid), on the
+bearing halfway across the returns' angular extent. (Measured, 17 Dec: on the nearest return's own bearing
+the centre jumped sideways by a bin, 8 cm at 4 m, whenever the range noise made another of the three or
+four returns across a person's front the nearest; a person standing still was then filtered up to 0.78 m/s,
+and one who set off at 1.2 m/s was put at 0.62 m/s 0.4 s later. The extent's edges move only when the
+person does: 0.4 cm of sideways jitter, at most 0.41 m/s standing and at least 0.98 m/s 0.4 s into a walk,
+in the same runs: tests/companion/test_perception_tracking.py.)
 
 Tracking: greedy nearest-neighbour association (closest pairs first, within ``gate_m`` of the predicted
 position) and an alpha-beta filter per track (constant velocity). Classification:
@@ -119,7 +125,12 @@ def cluster_points(points_xy: FloatArray, origin_xy: tuple[float, float], gap_m:
         nearest = int(np.argmin(ranges))
         c = pts[idx[nearest]]
         if ranges[nearest] > 1e-9:
-            c = c + radius * rel[nearest] / ranges[nearest]
+            a0 = math.atan2(rel[nearest, 1], rel[nearest, 0])
+            da = np.arctan2(rel[:, 1], rel[:, 0]) - a0
+            da = (da + np.pi) % (2.0 * np.pi) - np.pi
+            mid = a0 + 0.5 * (float(da.min()) + float(da.max()))
+            r = ranges[nearest] + radius
+            c = np.asarray(origin_xy) + r * np.array([math.cos(mid), math.sin(mid)])
         clusters.append(Cluster((float(c[0]), float(c[1])), radius, width, len(idx)))
     return clusters
 

@@ -134,3 +134,58 @@ def test_occluded_is_not_a_miss():
         feed(p, k / RATE_HZ, (1.0, 3.0, 1.2), 0.0, [screen])
     near_person = [tr for tr in p.tracks if math.hypot(tr.position_xy_m[0] - 6.0, tr.position_xy_m[1] - 3.0) < 0.3]
     assert len(near_person) == 1
+
+
+LOW_LIGHT_NOISE_M = 0.054  # the SITL's 2 cm plus a 5 cm `sensor:noisy` fault (as in test_perception_noise)
+
+
+def stand_then_walk(seed: int, vehicle_speed_m_s: float, heading_deg: float, stand_s: float = 3.0,
+                    walk_s: float = 1.0, walk_speed_m_s: float = 1.2) -> list[tuple[float, float, bool]]:
+    """Someone stands 4 m ahead of the vehicle (nose east, hovering or flying east), then walks off at
+    ``heading_deg``; a noisy camera. Per scan: (seconds walked, their track's speed, seen moving)."""
+    rng = np.random.default_rng(seed)
+    p = Perception(ROOM, SensingConfig())
+    out = []
+    for k in range(int((stand_s + walk_s) * RATE_HZ)):
+        t = 1.0 + k / RATE_HZ
+        walked = max(0.0, k / RATE_HZ - stand_s)
+        x = 5.0 + walk_speed_m_s * walked * math.cos(math.radians(heading_deg))
+        y = 2.5 + walk_speed_m_s * walked * math.sin(math.radians(heading_deg))
+        vehicle = (1.0 + vehicle_speed_m_s * k / RATE_HZ, 3.0, 1.2)
+        p.on_message(local_position_msg(t, *vehicle), t)
+        p.on_message(attitude_msg(t, 0.0), t)
+        cm = scan_cm(vehicle[0], vehicle[1], 0.0, CAMERA, ROOM_XY, [Circle(x, y, 0.25)], rng, LOW_LIGHT_NOISE_M)
+        result = p.on_message(obstacle_distance_msg(cm, CAMERA, t), t)
+        assert result is not None
+        near = [tr for tr in result.tracks if math.hypot(tr.position_xy_m[0] - x, tr.position_xy_m[1] - y) < 0.5]
+        if near and k >= RATE_HZ // 2:  # after the first half second (a new track starts at rest)
+            tr = min(near, key=lambda tr: math.hypot(tr.position_xy_m[0] - x, tr.position_xy_m[1] - y))
+            out.append((walked, tr.speed_m_s, tr.seen_moving))
+    return out
+
+
+@pytest.mark.parametrize("vehicle_speed_m_s", [0.0, 0.5])
+def test_a_person_standing_before_a_noisy_camera_never_looks_like_walking(vehicle_speed_m_s):
+    """Measured (17 Dec): the centre was put behind the nearest return, and which of the three or four
+    returns across a person's front is the nearest changes with the noise from scan to scan: the centre
+    jumped sideways by a bin (8 cm at 4 m), and a person standing still was filtered up to 0.78 m/s,
+    above the 0.5 m/s that counts as walking. Its bearing is now the middle of the returns' extent."""
+    for seed in range(20):
+        standing = [(speed, moving) for walked, speed, moving in stand_then_walk(seed, vehicle_speed_m_s, 90.0)
+                    if walked == 0.0]
+        assert len(standing) >= 30
+        assert max(speed for speed, _ in standing) < SensingConfig().moving_speed_m_s, seed
+        assert not any(moving for _, moving in standing), seed
+
+
+@pytest.mark.parametrize("vehicle_speed_m_s", [0.0, 0.5])
+@pytest.mark.parametrize("heading_deg", [90.0, 180.0])  # across the view; straight at the vehicle
+def test_someone_who_was_standing_and_starts_to_walk_is_tracked_at_walking_speed_within_0_4_s(
+        vehicle_speed_m_s, heading_deg):
+    """The same jitter made the filter slow to follow a start: 0.62-0.76 m/s 0.4 s after someone set off at
+    1.2 m/s (the worst of 20 noisy runs; in the crossing benchmark the retreats from such starts came
+    late and short)."""
+    for seed in range(20):
+        track = stand_then_walk(seed, vehicle_speed_m_s, heading_deg)
+        at = [speed for walked, speed, _ in track if abs(walked - 0.4) < 0.034]
+        assert at and min(at) >= 0.9, (seed, at)
