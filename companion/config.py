@@ -62,8 +62,10 @@ class SetpointConfig:
     pre_stream_s: float = 1.0
     realtime_priority: int = 10  # SCHED_FIFO priority of the streamer thread if permitted (0: never try)
     # how long a thread may hold the interpreter lock before another that waits gets it (CPython's
-    # sys.setswitchinterval, 5 ms by default): the streamer and the reaction wait at most about this long
-    gil_switch_interval_ms: float = 1.0
+    # sys.setswitchinterval, 5 ms by default): the streamer and the reaction wait at most about this long.
+    # Measured (bench/web_jitter.py --isolate, 17 Dec): setpoint interval p99 0.6-1.7 ms at 1 ms, 0.17-0.25 ms
+    # at 0.2 ms, with the daemon's CPU no higher
+    gil_switch_interval_ms: float = 0.2
 
 
 @dataclass(frozen=True)

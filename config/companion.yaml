@@ -27,7 +27,7 @@ setpoints:
   yaw_deg: null                       # fixed yaw (room frame, CCW from east); null = heading at takeoff
   pre_stream_s: 1.0                   # stream this long before the OFFBOARD switch
   realtime_priority: 10               # SCHED_FIFO for the streamer thread when permitted (CAP_SYS_NICE); 0 = off
-  gil_switch_interval_ms: 1.0         # 0.1..10: the interpreter lock changes hands at least this often
+  gil_switch_interval_ms: 0.2         # 0.1..10: the interpreter lock changes hands at least this often
 planner:
   algorithm: wca-hs
   population: 50

@@ -14,7 +14,7 @@ def test_shipped_config_is_valid_and_frozen():
     cfg = load_config(REPO_ROOT / "config" / "companion.yaml")
     assert cfg.link.connect == "udpin:127.0.0.1:14540" and cfg.link.dialect == "auto"
     assert cfg.setpoints.rate_hz == 20 and cfg.safety.profile == "normal"
-    assert cfg.setpoints.gil_switch_interval_ms == 1.0  # a fifth of CPython's default 5 ms
+    assert cfg.setpoints.gil_switch_interval_ms == 0.2  # a 25th of CPython's default 5 ms
     with pytest.raises(dataclasses.FrozenInstanceError):
         cfg.link.connect = "x"  # type: ignore[misc]
 
