@@ -29,7 +29,8 @@ def act_on_decision(f: Flight, source: Source, phase: Phase, retreating_to: tupl
     rt = f.parts.sensing
     if rt is not None:
         watch = None if d is None or f.sensing_paused else d.look_at_xy_m
-        f.parts.streamer.set_look_at(watch)  # holding or backing away for someone: keep them in view
+        # holding for, backing away from or crawling toward someone: keep them in view
+        f.parts.streamer.set_look_at(watch, 0.0 if watch is None or d is None else d.look_off_travel_max_rad)
     if d is None or rt is None or f.sensing_paused:
         return
     if d.action in SPEED_ACTIONS:

@@ -58,7 +58,7 @@ class StreamStats:
     keepalives: int = 0  # the last setpoint sent again while the clock stood still
 
 
-LOOK_AT_MAX_SPEED_M_S = 0.15  # set_look_at turns the nose only while the setpoint is this slow
+LOOK_AT_MAX_SPEED_M_S = 0.15  # set_look_at turns the nose right at the point while the setpoint is this slow
 LOOK_AT_MIN_DISTANCE_M = 0.3  # ... and the point is at least this far from it
 KEEPALIVE_MAX_RATE = 20.0  # keep-alives at most every keepalive_periods / 20 periods of wall time
 
@@ -95,6 +95,7 @@ class Streamer:
         self.keepalives = 0
         self._last_msg: Any = None
         self._look_at_xy_m: tuple[float, float] | None = None
+        self._look_off_travel_max_rad = 0.0
         self._source: Source | None = None
         self._lock = threading.Lock()
         self._stop = threading.Event()
@@ -141,21 +142,32 @@ class Streamer:
             self._thread.join(timeout=2.0)
         self._thread = None
 
-    def set_look_at(self, xy_m: tuple[float, float] | None) -> None:
-        """Turn the nose to ``xy_m`` (room frame) while the setpoint stands (nearly) still; None: the source's
-        own yaw. Sensing sets it while holding or backing away for a person, to keep them in view."""
+    def set_look_at(self, xy_m: tuple[float, float] | None, off_travel_max_rad: float = 0.0) -> None:
+        """Turn the nose to ``xy_m`` (room frame); None: the source's own yaw. Sensing sets it while holding
+        for, backing away from or crawling toward a person, to keep them in view. While the setpoint moves
+        faster than ``LOOK_AT_MAX_SPEED_M_S`` the nose turns from the direction of travel toward the point by
+        at most ``off_travel_max_rad`` (0: not at all), so that a forward sensor still sees the way ahead."""
         with self._lock:
             self._look_at_xy_m = xy_m
+            self._look_off_travel_max_rad = off_travel_max_rad
 
     def _aimed(self, sp: RoomSetpoint) -> RoomSetpoint:
         with self._lock:
-            look = self._look_at_xy_m
-        if look is None or math.hypot(sp.velocity_m_s[0], sp.velocity_m_s[1]) > LOOK_AT_MAX_SPEED_M_S:
+            look, off_max = self._look_at_xy_m, self._look_off_travel_max_rad
+        if look is None:
             return sp
         dx, dy = look[0] - sp.position_m[0], look[1] - sp.position_m[1]
         if math.hypot(dx, dy) < LOOK_AT_MIN_DISTANCE_M:
             return sp
-        return replace(sp, yaw_rad=math.atan2(dy, dx))
+        bearing = math.atan2(dy, dx)
+        vx, vy = sp.velocity_m_s[0], sp.velocity_m_s[1]
+        if math.hypot(vx, vy) <= LOOK_AT_MAX_SPEED_M_S:
+            return replace(sp, yaw_rad=bearing)
+        if off_max <= 0.0:
+            return sp
+        travel = math.atan2(vy, vx)
+        off = (bearing - travel + math.pi) % (2.0 * math.pi) - math.pi
+        return replace(sp, yaw_rad=travel + max(-off_max, min(off_max, off)))
 
     @property
     def last_sent_s(self) -> float | None:

@@ -59,6 +59,17 @@ class PlacedScan:
         diff = np.abs((self.angles_rad - angle_rad + math.pi) % (2.0 * math.pi) - math.pi)
         return np.flatnonzero(diff <= self.half_width_rad + extra_rad)
 
+    @property
+    def half_fov_rad(self) -> float:
+        """Half the horizontal angle the scan covered, from its first to its last bin that measured something
+        (a return or free space), rad: about 0.76 for an 87 deg depth camera, pi for a 360 deg lidar."""
+        seen = np.flatnonzero((self.states == BinState.RETURN) | (self.states == BinState.NOTHING))
+        if len(seen) == 0:
+            return 0.0
+        unwrapped = np.unwrap(self.angles_rad)  # the bins in their order around the sensor
+        extent = abs(float(unwrapped[seen[-1]] - unwrapped[seen[0]])) + 2.0 * self.half_width_rad
+        return min(math.pi, 0.5 * extent)
+
     def observes(self, angle_rad: float) -> bool:
         """True when a bin covering ``angle_rad`` measured something (a return or free space)."""
         idx = self.bins_covering(angle_rad)

@@ -20,11 +20,15 @@ Rules, first match wins (every decision carries a :class:`SenseReason` and a hum
 6a. Where the governor allows more: a person-like track within ``watch_range_m`` blocks the path ahead and is
    walking (a track seen moving), or the governor is down to :data:`WATCH_APPROACH_M_S`: SLOW at
    :data:`WATCH_CRAWL_M_S`, watching them (a forward camera keeps them in view; see below).
+6b. Where the governor allows more than :data:`PASS_BESIDE_M_S`: a person-like track within
+   :data:`PASS_BESIDE_RANGE_M` beside the way ahead, where a sensor with its nose on the way cannot see them
+   (:func:`_beside_unseen`): SLOW at :data:`PASS_BESIDE_M_S`, the nose turned toward them.
 7. No fresh data (``stale_s``) for the direction of travel: the speed is capped at ``creep_speed_m_s``.
 
 A HOLD or RETREAT, and a SLOW for a person at a crawl (:data:`WATCH_CRAWL_M_S`), also names the nearest
-person-like track within ``watch_range_m`` (``look_at_xy_m``), to which the streamer turns the nose while the
-setpoint stands (nearly) still (:func:`_watched_person`).
+person-like track within ``watch_range_m`` (``look_at_xy_m``; rule 6b names the one beside the way), to which
+the streamer turns the nose: right at them while the setpoint stands (nearly) still, and while it moves as far
+as keeps the direction of travel in the sensor's view (``look_off_travel_max_rad``, :func:`_watched_person`).
 """
 
 from __future__ import annotations
@@ -123,6 +127,9 @@ class Decision:
     free_distance_m: float = math.inf
     nearest_person_m: float | None = None  # from the vehicle centre to the nearest person-like surface
     look_at_xy_m: tuple[float, float] | None = None  # HOLD, RETREAT: keep this person in the sensor's view
+    # ... while moving faster than a crawl, the nose turns toward them by at most this much from the direction
+    # of travel (rad): what keeps both the way ahead and the person in the sensor's field of view
+    look_off_travel_max_rad: float = 0.0
 
 
 def keepouts_for(tracks: tuple[Track, ...], time_s: float, config: SensingConfig,
@@ -210,17 +217,47 @@ def _approaching(tr: Track, x: np.ndarray, t: float, config: SensingConfig, reac
     return False
 
 
-def _heading_observed(sit: Situation, config: SensingConfig) -> bool:
-    scan = sit.scan
-    if scan is None or sit.time_s - scan.time_s > config.stale_s or sit.path_ahead_m is None:
-        return False
+def _travel_bearing(sit: Situation) -> float | None:
+    """The direction of travel (rad, room frame): to the path point ``HEADING_PROBE_M`` along; None when
+    hovering or arriving (no horizontal travel left)."""
+    if sit.path_ahead_m is None:
+        return None
     path = np.asarray(sit.path_ahead_m, dtype=float)
     d = np.hypot(path[:, 0] - sit.position_m[0], path[:, 1] - sit.position_m[1])
     far = np.flatnonzero(d >= HEADING_PROBE_M)
     if len(far) == 0:
-        return True  # arriving: no horizontal travel left to look for
+        return None
     q = path[far[0]]
-    return scan.observes(math.atan2(q[1] - sit.position_m[1], q[0] - sit.position_m[0]))
+    return math.atan2(q[1] - sit.position_m[1], q[0] - sit.position_m[0])
+
+
+def _heading_observed(sit: Situation, config: SensingConfig) -> bool:
+    scan = sit.scan
+    if scan is None or sit.time_s - scan.time_s > config.stale_s or sit.path_ahead_m is None:
+        return False
+    travel = _travel_bearing(sit)
+    return True if travel is None else scan.observes(travel)  # arriving: no horizontal travel to look for
+
+
+def _beside_unseen(gaps: list[tuple[float, Track]], sit: Situation, config: SensingConfig
+                   ) -> tuple[float, Track] | None:
+    """The nearest person-like track (``gaps``: surface distance, track) within ``PASS_BESIDE_RANGE_M`` that
+    a sensor with its nose on the way ahead does not see: more than half the field of view off the direction
+    of travel, and not behind (at most ``PASS_BESIDE_MAX_OFF_RAD`` off it). None with a 360 deg sensor."""
+    travel = _travel_bearing(sit)
+    if sit.scan is None or travel is None or sit.scan.half_fov_rad >= math.pi - 1e-6:
+        return None
+    half = sit.scan.half_fov_rad
+    best: tuple[float, Track] | None = None
+    for gap, tr in gaps:
+        if gap > PASS_BESIDE_RANGE_M:
+            continue
+        p = tr.predicted_xy(sit.time_s, config.coast_s)
+        bearing = math.atan2(p[1] - sit.position_m[1], p[0] - sit.position_m[0])
+        off = abs((bearing - travel + math.pi) % (2.0 * math.pi) - math.pi)
+        if half < off <= PASS_BESIDE_MAX_OFF_RAD and (best is None or gap < best[0]):
+            best = (gap, tr)
+    return best
 
 
 WATCHING = frozenset({Reaction.HOLD, Reaction.RETREAT})  # decisions that turn the nose to the nearest person
@@ -236,6 +273,30 @@ WATCH_CRAWL_M_S = 0.15
 # approached someone standing 60 degrees off its nose at 0.16-0.27 m/s, just above the crawl, and they walked
 # into it unseen. The nose turns at the autopilot's yaw rate (about 45 deg/s): the turn must start early.
 WATCH_APPROACH_M_S = 0.5
+# Slowing to the crawl from 1 m/s takes about a second at the braking deceleration, and until the setpoint is
+# that slow the streamer kept the nose on the path. Measured (bench/crossings.py, 17 Dec, crossing 7): someone
+# standing 63 deg off the direction of travel, 1.7 m from the vehicle, was out of the 87 deg camera's view for
+# the 1.07 s the vehicle took to slow down; they set off at it meanwhile, and it saw them again at 0.5 m. The
+# nose now turns toward them at once, as far as keeps the direction of travel this far inside the field of view.
+LOOK_TRAVEL_MARGIN_RAD = math.radians(10.0)
+# Rule 6b: someone this near (surface) beside the way, where a sensor whose nose is on the way cannot see them,
+# is passed at PASS_BESIDE_M_S, the nose turned toward them. Measured (bench/crossings.py, 17 Dec, crossing
+# 47 of seed 2): the vehicle flew on at 1 m/s past someone standing 1.1-1.5 m from it, 58 deg off the way
+# ahead and out of the camera's view; their track stood where it was last seen while they set off at the
+# vehicle, and they walked into it 1.5 s later. Behind the vehicle (more than PASS_BESIDE_MAX_OFF_RAD off the
+# way ahead) slowing down would only let a walker catch up.
+PASS_BESIDE_RANGE_M = 2.0
+PASS_BESIDE_M_S = 0.5
+PASS_BESIDE_MAX_OFF_RAD = math.radians(110.0)
+
+
+def look_off_travel_max_rad(scan: PlacedScan | None) -> float:
+    """How far the nose may turn from the direction of travel and still see it (rad): half the last scan's
+    field of view less ``LOOK_TRAVEL_MARGIN_RAD``; pi for a 360 deg sensor; 0 before any scan."""
+    if scan is None:
+        return 0.0
+    half = scan.half_fov_rad
+    return math.pi if half >= math.pi - 1e-6 else max(0.0, half - LOOK_TRAVEL_MARGIN_RAD)
 
 
 def _watched_person(gaps: list[tuple[float, Track]], t: float, config: SensingConfig
@@ -268,8 +329,9 @@ def decide(state: ReactionState, sit: Situation, config: SensingConfig, profile:
     def done(d: Decision, st: ReactionState) -> tuple[Decision, ReactionState]:
         crawling = (d.action is Reaction.SLOW and d.reason is SenseReason.PERSON_AHEAD
                     and d.speed_m_s <= WATCH_CRAWL_M_S)
-        look = watched if d.action in WATCHING or crawling else None
-        return replace(d, nearest_person_m=nearest, look_at_xy_m=look), st
+        look = watched if d.action in WATCHING or crawling else d.look_at_xy_m  # rule 6b names its own
+        return replace(d, nearest_person_m=nearest, look_at_xy_m=look,
+                       look_off_travel_max_rad=look_off_travel_max_rad(sit.scan) if look is not None else 0.0), st
 
     def blocked(st: ReactionState) -> ReactionState:
         return replace(st, holding=True, clear_since_s=None,
@@ -365,6 +427,16 @@ def decide(state: ReactionState, sit: Situation, config: SensingConfig, profile:
             and (walking or speed <= WATCH_APPROACH_M_S)):
         return done(Decision(Reaction.SLOW, SenseReason.PERSON_AHEAD, f"crawling, watching them: {ahead}",
                              WATCH_CRAWL_M_S, free_distance_m=free.distance_m), state)
+
+    # 6b. passing someone beside the way whom the sensor cannot see: slower, the nose turned toward them
+    beside = _beside_unseen(gaps, sit, config)
+    if beside is not None and speed > PASS_BESIDE_M_S:
+        gap, tr = beside
+        who = "person" if tr.kind is ObstacleKind.PERSON else "someone"
+        return done(Decision(Reaction.SLOW, SenseReason.PERSON_AHEAD, f"slowing to {PASS_BESIDE_M_S:.1f} m/s, "
+                             f"watching them: {who} {gap:.1f} m away beside the way", PASS_BESIDE_M_S,
+                             free_distance_m=free.distance_m, look_at_xy_m=tr.predicted_xy(t, config.coast_s)),
+                    state)
 
     # 7. no data for the direction of travel
     if not _heading_observed(sit, config) and speed > config.creep_speed_m_s:

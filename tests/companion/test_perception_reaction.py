@@ -179,6 +179,8 @@ def test_someone_walking_in_the_way_is_crawled_past_and_watched():
     assert (crawl.action, crawl.reason) == (Reaction.SLOW, SenseReason.PERSON_AHEAD), crawl
     assert crawl.speed_m_s == pytest.approx(WATCH_CRAWL_M_S)
     assert crawl.look_at_xy_m is not None
+    # the nose turns toward them at once, as far as keeps the way ahead inside the 87 deg camera's view
+    assert crawl.look_off_travel_max_rad == pytest.approx(math.radians(87.0 / 2 - 10.0), abs=1e-6)
     governed, _ = decide(ReactionState(), situation([walker]), replace(CFG, watch_range_m=0.0), NORMAL, ROOM)
     assert governed.action in (Reaction.SLOW, Reaction.GO) and governed.speed_m_s > 0.3  # what it did before
     assert governed.look_at_xy_m is None
@@ -312,3 +314,51 @@ def test_holding_or_backing_away_for_someone_turns_the_nose_to_them():
     assert off.action is Reaction.HOLD and off.look_at_xy_m is None
     beyond, _ = decide(ReactionState(), situation([standing]), replace(CFG, watch_range_m=0.3), NORMAL, ROOM)
     assert beyond.look_at_xy_m is None  # 0.86 m from its surface: farther than 0.3 m
+
+
+def test_the_nose_may_leave_the_way_ahead_by_half_the_field_of_view_less_a_margin():
+    from companion.perception.reaction import LOOK_TRAVEL_MARGIN_RAD, look_off_travel_max_rad
+    from tests.companion.perception_raymodel import LIDAR_360
+
+    camera = placed_scan(X0, 0.3, T)
+    assert camera.half_fov_rad == pytest.approx(math.radians(87.0 / 2), abs=1e-6)
+    assert look_off_travel_max_rad(camera) == pytest.approx(math.radians(87.0 / 2) - LOOK_TRAVEL_MARGIN_RAD)
+    lidar = placed_scan(X0, 2.0, T, sensor=LIDAR_360)
+    assert lidar.half_fov_rad == pytest.approx(math.pi)
+    assert look_off_travel_max_rad(lidar) == pytest.approx(math.pi)  # it sees all around: any turn
+    assert look_off_travel_max_rad(None) == 0.0  # no scan yet: the nose stays on the way
+
+
+def test_someone_standing_beside_the_way_out_of_the_cameras_view_is_passed_slowly_and_watched():
+    """Rule 6b. Measured (bench/crossings.py, crossing 47 of seed 2): the vehicle flew on at 1 m/s past someone
+    standing 1.1-1.5 m away, 58 deg off the way ahead and out of the 87 deg camera's view, who then walked into
+    it. Now it passes at 0.5 m/s with the nose turned toward them, so it sees them set off; a 360 deg lidar
+    sees them anyway, someone in view or behind the vehicle or farther away changes nothing."""
+    from companion.perception.reaction import PASS_BESIDE_M_S
+    from tests.companion.perception_raymodel import LIDAR_360
+
+    here, way = (4.0, 3.0, 1.0), np.array([[4.0, 3.0, 1.0], [9.0, 3.0, 1.0]])
+
+    def standing(off_deg, gap_m):  # a standing person-like track gap_m from the vehicle (surface), off_deg off +x
+        r = gap_m + CFG.person_radius_m
+        return track(here[0] + r * math.cos(math.radians(off_deg)), here[1] + r * math.sin(math.radians(off_deg)))
+
+    def decision(person, scan=None):
+        sit = situation([person], path=way, position=here)
+        if scan is not None:
+            sit = replace(sit, scan=scan)
+        return decide(ReactionState(), sit, CFG, NORMAL, ROOM)[0]
+
+    beside = standing(70.0, 1.5)
+    passing = decision(beside)
+    assert (passing.action, passing.reason) == (Reaction.SLOW, SenseReason.PERSON_AHEAD), passing
+    assert passing.speed_m_s == pytest.approx(PASS_BESIDE_M_S)
+    assert "watching them" in passing.detail and "beside the way" in passing.detail
+    assert passing.look_at_xy_m == pytest.approx(beside.position_xy_m)
+    assert passing.look_off_travel_max_rad == pytest.approx(math.radians(87.0 / 2 - 10.0), abs=1e-6)
+    assert decision(standing(-70.0, 1.5)).speed_m_s == pytest.approx(PASS_BESIDE_M_S)  # the other side too
+    for name, other in (("360 deg lidar", decision(beside, placed_scan(here, 0.0, T, sensor=LIDAR_360))),
+                        ("in the camera's view", decision(standing(35.0, 1.9))),
+                        ("behind the vehicle", decision(standing(150.0, 1.5))),
+                        ("2.5 m away", decision(standing(70.0, 2.5)))):
+        assert (other.action, other.speed_m_s, other.look_at_xy_m) == (Reaction.GO, 1.0, None), name

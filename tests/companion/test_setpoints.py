@@ -294,3 +294,30 @@ def test_the_nose_turns_to_a_watched_point_only_while_the_setpoint_stands_still(
         streamer.stop()
         assert streamer.last_setpoint is not None
         assert streamer.last_setpoint.yaw_rad == pytest.approx(yaw)
+
+
+def test_while_moving_the_nose_turns_toward_a_watched_point_only_as_far_as_keeps_the_way_ahead_in_view() -> None:
+    """Slowing from 1 m/s to a crawl takes about a second; a person off the nose is to be watched from the
+    start of it (bench/crossings.py: one 63 deg off the way ahead walked at the vehicle unseen meanwhile)."""
+    clock = ManualClock(5.0)
+    holder: list = []
+    line = LineTrajectory((0.0, 0.0, 1.0), (20.0, 0.0, 1.0), 1.0, 100.0)  # east at 1 m/s
+    def at(sp):  # the bearing from the setpoint to the point looked at
+        return math.atan2(look[1] - sp.position_m[1], look[0] - sp.position_m[0])
+
+    for look, off_max, yaw in (((1.0, 3.0), 0.58, lambda sp: 0.58),  # due north of it: turned 0.58 rad
+                               ((1.0, -3.0), 0.58, lambda sp: -0.58),  # due south: the other way
+                               ((6.0, 0.2), 0.58, at),  # within the limit: right at it
+                               ((1.0, 3.0), 0.0, lambda sp: 0.0),  # no limit given: the source's own yaw
+                               ((1.0, 3.0), math.pi, at)):  # a 360 deg sensor: right at it
+        link = GatedLink(clock, 3, holder)
+        streamer = Streamer(link, clock, lambda: FrameAlignment(), 2048, 20.0)
+        holder[:] = [streamer]
+        streamer.start(TrajectorySource(line, clock.now() - 1.0, 0.0))
+        streamer.set_look_at(look, off_max)
+        link.gate.set()
+        assert link.done.wait(10)
+        streamer.stop()
+        sp = streamer.last_setpoint
+        assert sp is not None and sp.velocity_m_s[0] == pytest.approx(1.0)
+        assert sp.yaw_rad == pytest.approx(yaw(sp), abs=1e-6), (look, off_max)
