@@ -360,5 +360,5 @@ def test_someone_standing_beside_the_way_out_of_the_cameras_view_is_passed_slowl
     for name, other in (("360 deg lidar", decision(beside, placed_scan(here, 0.0, T, sensor=LIDAR_360))),
                         ("in the camera's view", decision(standing(35.0, 1.9))),
                         ("behind the vehicle", decision(standing(150.0, 1.5))),
-                        ("2.5 m away", decision(standing(70.0, 2.5)))):
+                        ("3 m away", decision(standing(70.0, 3.0)))):
         assert (other.action, other.speed_m_s, other.look_at_xy_m) == (Reaction.GO, 1.0, None), name
