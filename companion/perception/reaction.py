@@ -284,8 +284,8 @@ LOOK_TRAVEL_MARGIN_RAD = math.radians(10.0)
 # 47 of seed 2): the vehicle flew on at 1 m/s past someone standing 1.1-1.5 m from it, 58 deg off the way
 # ahead and out of the camera's view; their track stood where it was last seen while they set off at the
 # vehicle, and they walked into it 1.5 s later. In crossing 90 someone stood out of view 2.0-2.7 m away
-# (tracked), 44-60 deg off the way ahead, and set off at the vehicle as it passed. Behind the vehicle (more than PASS_BESIDE_MAX_OFF_RAD off the
-# way ahead) slowing down would only let a walker catch up.
+# (tracked), 44-60 deg off the way ahead, and set off at the vehicle as it passed. Behind the vehicle (more
+# than PASS_BESIDE_MAX_OFF_RAD off the way ahead) slowing down would only let a walker catch up.
 PASS_BESIDE_RANGE_M = 2.5
 PASS_BESIDE_M_S = 0.5
 PASS_BESIDE_MAX_OFF_RAD = math.radians(110.0)
