@@ -20,9 +20,9 @@ Rules, first match wins (every decision carries a :class:`SenseReason` and a hum
 6a. Where the governor allows more: a person-like track within ``watch_range_m`` blocks the path ahead and is
    walking (a track seen moving), or the governor is down to :data:`WATCH_APPROACH_M_S`: SLOW at
    :data:`WATCH_CRAWL_M_S`, watching them (a forward camera keeps them in view; see below).
-6b. Where the governor allows more than :data:`PASS_BESIDE_M_S`: a person-like track within
-   :data:`PASS_BESIDE_RANGE_M` beside the way ahead, where a sensor with its nose on the way cannot see them
-   (:func:`_beside_unseen`): SLOW at :data:`PASS_BESIDE_M_S`, the nose turned toward them.
+6b. A person-like track within :data:`PASS_BESIDE_RANGE_M` beside the way ahead, where a sensor with its
+   nose on the way cannot see them (:func:`_beside_unseen`): SLOW at :data:`PASS_BESIDE_M_S` with the nose
+   turned toward them, or at :data:`WATCH_CRAWL_M_S` where even the turned nose would not see them.
 7. No fresh data (``stale_s``) for the direction of travel: the speed is capped at ``creep_speed_m_s``.
 
 A HOLD or RETREAT, and a SLOW for a person at a crawl (:data:`WATCH_CRAWL_M_S`), also names the nearest
@@ -240,15 +240,18 @@ def _heading_observed(sit: Situation, config: SensingConfig) -> bool:
 
 
 def _beside_unseen(gaps: list[tuple[float, Track]], sit: Situation, config: SensingConfig
-                   ) -> tuple[float, Track] | None:
+                   ) -> tuple[float, Track, float] | None:
     """The nearest person-like track (``gaps``: surface distance, track) within ``PASS_BESIDE_RANGE_M`` that
     a sensor with its nose on the way ahead does not see: more than half the field of view off the direction
-    of travel, and not behind (at most ``PASS_BESIDE_MAX_OFF_RAD`` off it). None with a 360 deg sensor."""
+    of travel, and not behind (at most ``PASS_BESIDE_MAX_OFF_RAD`` off it), with the speed to pass them at:
+    ``PASS_BESIDE_M_S`` where the nose, turned as far as keeps the way ahead in view, brings them into it,
+    else ``WATCH_CRAWL_M_S`` (the nose then turns right at them). None with a 360 deg sensor."""
     travel = _travel_bearing(sit)
     if sit.scan is None or travel is None or sit.scan.half_fov_rad >= math.pi - 1e-6:
         return None
     half = sit.scan.half_fov_rad
-    best: tuple[float, Track] | None = None
+    seen_turned = half + look_off_travel_max_rad(sit.scan)
+    best: tuple[float, Track, float] | None = None
     for gap, tr in gaps:
         if gap > PASS_BESIDE_RANGE_M:
             continue
@@ -256,7 +259,7 @@ def _beside_unseen(gaps: list[tuple[float, Track]], sit: Situation, config: Sens
         bearing = math.atan2(p[1] - sit.position_m[1], p[0] - sit.position_m[0])
         off = abs((bearing - travel + math.pi) % (2.0 * math.pi) - math.pi)
         if half < off <= PASS_BESIDE_MAX_OFF_RAD and (best is None or gap < best[0]):
-            best = (gap, tr)
+            best = (gap, tr, PASS_BESIDE_M_S if off <= seen_turned else WATCH_CRAWL_M_S)
     return best
 
 
@@ -285,7 +288,10 @@ LOOK_TRAVEL_MARGIN_RAD = math.radians(10.0)
 # ahead and out of the camera's view; their track stood where it was last seen while they set off at the
 # vehicle, and they walked into it 1.5 s later. In crossing 90 someone stood out of view 2.0-2.7 m away
 # (tracked), 44-60 deg off the way ahead, and set off at the vehicle as it passed. Behind the vehicle (more
-# than PASS_BESIDE_MAX_OFF_RAD off the way ahead) slowing down would only let a walker catch up.
+# than PASS_BESIDE_MAX_OFF_RAD off the way ahead) slowing down would only let a walker catch up. Someone
+# whom the nose, turned as far as keeps the way ahead in view, still does not bring into it is passed at the
+# crawl, the nose right at them. Measured (crossing 5, the next run): passing at 0.5 m/s, the nose turned,
+# someone 84-91 deg off the way ahead stayed out of view, set off at 1.13 m/s and reached the vehicle.
 PASS_BESIDE_RANGE_M = 2.5
 PASS_BESIDE_M_S = 0.5
 PASS_BESIDE_MAX_OFF_RAD = math.radians(110.0)
@@ -431,13 +437,13 @@ def decide(state: ReactionState, sit: Situation, config: SensingConfig, profile:
 
     # 6b. passing someone beside the way whom the sensor cannot see: slower, the nose turned toward them
     beside = _beside_unseen(gaps, sit, config)
-    if beside is not None and speed > PASS_BESIDE_M_S:
-        gap, tr = beside
+    if beside is not None and speed > beside[2]:
+        gap, tr, passing = beside
         who = "person" if tr.kind is ObstacleKind.PERSON else "someone"
-        return done(Decision(Reaction.SLOW, SenseReason.PERSON_AHEAD, f"slowing to {PASS_BESIDE_M_S:.1f} m/s, "
-                             f"watching them: {who} {gap:.1f} m away beside the way", PASS_BESIDE_M_S,
-                             free_distance_m=free.distance_m, look_at_xy_m=tr.predicted_xy(t, config.coast_s)),
-                    state)
+        how = "crawling" if passing <= WATCH_CRAWL_M_S else f"slowing to {passing:.1f} m/s"
+        return done(Decision(Reaction.SLOW, SenseReason.PERSON_AHEAD, f"{how}, watching them: {who} {gap:.1f} m "
+                             "away beside the way", passing, free_distance_m=free.distance_m,
+                             look_at_xy_m=tr.predicted_xy(t, config.coast_s)), state)
 
     # 7. no data for the direction of travel
     if not _heading_observed(sit, config) and speed > config.creep_speed_m_s:

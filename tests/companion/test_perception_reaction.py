@@ -334,7 +334,7 @@ def test_someone_standing_beside_the_way_out_of_the_cameras_view_is_passed_slowl
     standing 1.1-1.5 m away, 58 deg off the way ahead and out of the 87 deg camera's view, who then walked into
     it. Now it passes at 0.5 m/s with the nose turned toward them, so it sees them set off; a 360 deg lidar
     sees them anyway, someone in view or behind the vehicle or farther away changes nothing."""
-    from companion.perception.reaction import PASS_BESIDE_M_S
+    from companion.perception.reaction import PASS_BESIDE_M_S, WATCH_CRAWL_M_S
     from tests.companion.perception_raymodel import LIDAR_360
 
     here, way = (4.0, 3.0, 1.0), np.array([[4.0, 3.0, 1.0], [9.0, 3.0, 1.0]])
@@ -357,6 +357,13 @@ def test_someone_standing_beside_the_way_out_of_the_cameras_view_is_passed_slowl
     assert passing.look_at_xy_m == pytest.approx(beside.position_xy_m)
     assert passing.look_off_travel_max_rad == pytest.approx(math.radians(87.0 / 2 - 10.0), abs=1e-6)
     assert decision(standing(-70.0, 1.5)).speed_m_s == pytest.approx(PASS_BESIDE_M_S)  # the other side too
+    # 95 deg off the way ahead the nose, turned 33.5 deg, does not bring them into the camera's 43.5 deg: crawl,
+    # where the streamer turns it right at them (crossing 5 of the next run: 84-91 deg off, passed at 0.5 m/s)
+    further = standing(95.0, 1.5)
+    crawl = decision(further)
+    assert (crawl.action, crawl.speed_m_s) == (Reaction.SLOW, pytest.approx(WATCH_CRAWL_M_S)), crawl
+    assert crawl.detail.startswith("crawling, watching them") and crawl.look_at_xy_m == pytest.approx(
+        further.position_xy_m)
     for name, other in (("360 deg lidar", decision(beside, placed_scan(here, 0.0, T, sensor=LIDAR_360))),
                         ("in the camera's view", decision(standing(35.0, 1.9))),
                         ("behind the vehicle", decision(standing(150.0, 1.5))),
