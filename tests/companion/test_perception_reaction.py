@@ -172,7 +172,7 @@ def test_someone_walking_in_the_way_is_crawled_past_and_watched():
     them, where the governor alone would fly on at 0.3-0.9 m/s with the nose on the path and lose them (bench
     /crossings.py: one came from 67 degrees off the nose, unseen, and was seen again 0.17 m away). Someone
     standing on the path: only the last of the approach (the governor at 0.5 m/s or less)."""
-    from companion.perception.reaction import WATCH_CRAWL_M_S
+    from companion.perception.watching import WATCH_CRAWL_M_S
 
     walker = track(3.4, 4.4, vx=-0.3, vy=-1.1, kind=ObstacleKind.PERSON)  # 2.4 m ahead and 1.4 m to the left
     crawl, _ = decide(ReactionState(), situation([walker]), CFG, NORMAL, ROOM)
@@ -317,7 +317,7 @@ def test_holding_or_backing_away_for_someone_turns_the_nose_to_them():
 
 
 def test_the_nose_may_leave_the_way_ahead_by_half_the_field_of_view_less_a_margin():
-    from companion.perception.reaction import LOOK_TRAVEL_MARGIN_RAD, look_off_travel_max_rad
+    from companion.perception.watching import LOOK_TRAVEL_MARGIN_RAD, look_off_travel_max_rad
     from tests.companion.perception_raymodel import LIDAR_360
 
     camera = placed_scan(X0, 0.3, T)
@@ -334,7 +334,7 @@ def test_someone_standing_beside_the_way_out_of_the_cameras_view_is_passed_slowl
     standing 1.1-1.5 m away, 58 deg off the way ahead and out of the 87 deg camera's view, who then walked into
     it. Now it passes at 0.5 m/s with the nose turned toward them, so it sees them set off; a 360 deg lidar
     sees them anyway, someone in view or behind the vehicle or farther away changes nothing."""
-    from companion.perception.reaction import PASS_BESIDE_M_S, WATCH_CRAWL_M_S
+    from companion.perception.watching import PASS_BESIDE_M_S, WATCH_CRAWL_M_S
     from tests.companion.perception_raymodel import LIDAR_360
 
     here, way = (4.0, 3.0, 1.0), np.array([[4.0, 3.0, 1.0], [9.0, 3.0, 1.0]])
