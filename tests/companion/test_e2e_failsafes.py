@@ -80,9 +80,15 @@ def test_stale_telemetry_lands(flight_factory):  # type: ignore[no-untyped-def]
     assert_logs_intact(f)
 
 
+# Below the takeoff's own sag on a full pack, above the sagged pack in flight. Measured (clean run, 17 Dec):
+# at 11.0 V a full pack read 10.92 V for a moment under the takeoff's load at 10x, and the companion landed
+# before its leg began; the 2.5 V sag puts the pack near 9.8 V on the leg.
+SAG_MIN_V = 10.5
+
+
 def test_battery_sag_lands(flight_factory):  # type: ignore[no-untyped-def]
     f = flight_factory(APARTMENT, "--fault-control",
-                       config=merged(FAST, {"safety": {"battery_min_v": 11.0}})).start_sitl()
+                       config=merged(FAST, {"safety": {"battery_min_v": SAG_MIN_V}})).start_sitl()
     rc = fly_with_fault_on_the_leg(f, "sag:2.5")
     assert rc == 1, f.output()
     assert [e["reason"] for e in failsafes(f)][:1] == ["battery_low"]
