@@ -19,7 +19,7 @@ from companion.clock import Clock
 from companion.flight_summary import SetpointSummary
 from companion.interfaces import Link
 from companion.setpoints import RoomSetpoint, Source, to_mavlink
-from mission.frames import FrameAlignment
+from mission.frames import FrameAlignment, wrap_pi
 
 log = logging.getLogger(__name__)
 
@@ -166,7 +166,7 @@ class Streamer:
         if off_max <= 0.0:
             return sp
         travel = math.atan2(vy, vx)
-        off = (bearing - travel + math.pi) % (2.0 * math.pi) - math.pi
+        off = wrap_pi(bearing - travel)
         return replace(sp, yaw_rad=travel + max(-off_max, min(off_max, off)))
 
     @property

@@ -15,6 +15,7 @@ import numpy as np
 from companion.perception.placement import PlacedScan
 from companion.perception.settings import SensingConfig
 from companion.perception.tracking import Track
+from mission.frames import wrap_pi
 
 if TYPE_CHECKING:
     from companion.perception.reaction import Situation
@@ -113,7 +114,7 @@ def beside_unseen(gaps: list[tuple[float, Track]], sit: Situation, config: Sensi
             continue
         p = tr.predicted_xy(sit.time_s, config.coast_s)
         bearing = math.atan2(p[1] - sit.position_m[1], p[0] - sit.position_m[0])
-        off = abs((bearing - travel + math.pi) % (2.0 * math.pi) - math.pi)
+        off = abs(wrap_pi(bearing - travel))
         if half < off <= PASS_BESIDE_MAX_OFF_RAD and (best is None or gap < best[0]):
             best = (gap, tr, PASS_BESIDE_M_S if off <= seen_turned else WATCH_CRAWL_M_S)
     return best
