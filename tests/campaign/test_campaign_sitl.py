@@ -11,6 +11,7 @@ import json
 import os
 import re
 import shlex
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -25,14 +26,26 @@ from tests.helpers.sitl import REPO_ROOT
 pytestmark = [pytest.mark.sitl, pytest.mark.slow]
 BASE_INSTANCE = 160  # the campaign flies on 160 and 161, the replay on 162
 REPLAY_INSTANCE = 162
+CAMPAIGN_TIMEOUT_S, REPLAY_TIMEOUT_S = 600, 300  # wall-clock bounds on the two runs, never the thing checked
 KEYS = {"seed": int, "home": str, "outcome": str, "reason": str, "duration_s": float}
 
 
 def _companion(*args: str, timeout_s: float) -> subprocess.CompletedProcess[str]:
     env = dict(os.environ)
     env["PYTHONPATH"] = str(REPO_ROOT) + os.pathsep + env.get("PYTHONPATH", "")
-    return subprocess.run([sys.executable, "-m", "companion", *args], cwd=REPO_ROOT, env=env, text=True,
-                          capture_output=True, timeout=timeout_s, check=False)
+    proc = subprocess.Popen([sys.executable, "-m", "companion", *args], cwd=REPO_ROOT, env=env, text=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    try:
+        out, err = proc.communicate(timeout=timeout_s)
+    except BaseException:  # over its bound, or the test itself timed out: SIGINT, so the campaign stops its
+        proc.send_signal(signal.SIGINT)  # SITLs and companions (a SIGKILL would leave them flying)
+        try:
+            proc.communicate(timeout=60)
+        finally:
+            proc.kill()
+            proc.wait()
+        raise
+    return subprocess.CompletedProcess(proc.args, proc.returncode, out, err)
 
 
 def _check_completed(mission: dict[str, object]) -> None:
@@ -45,11 +58,14 @@ def _check_completed(mission: dict[str, object]) -> None:
     assert json.loads((folder / "summary.json").read_text())["result"] == "completed"
 
 
+# the suite's 300 s default is less than the two runs' own bounds: the campaign took 259 s beside the rest of the
+# suite here and more than 300 s in CI; the bound that matters is each run's, below
+@pytest.mark.timeout(CAMPAIGN_TIMEOUT_S + REPLAY_TIMEOUT_S + 60)
 def test_a_small_campaign_and_a_replay(tmp_path: Path) -> None:
     out_json, report = tmp_path / "campaign.json", tmp_path / "report"
     run = _companion("campaign", "--homes", "4", "--seed", "1", "--workers", "2", "--base-instance",
                      str(BASE_INSTANCE), "--speedup", "2", "--json", str(out_json), "--report", str(report),
-                     timeout_s=420)
+                     timeout_s=CAMPAIGN_TIMEOUT_S)
     doc = json.loads(out_json.read_text())
     missions = doc["missions"]
     assert sorted(m["seed"] for m in missions) == sorted(mission_seed(1, i) for i in range(4)), run.stdout
@@ -84,7 +100,7 @@ def test_a_small_campaign_and_a_replay(tmp_path: Path) -> None:
     assert argv[:3] == ["companion", "campaign", "replay"]
     replay_json, replay_out = tmp_path / "replay.json", tmp_path / "replay"
     again = _companion(*argv[1:], "--instance", str(REPLAY_INSTANCE), "--out", str(replay_out), "--json",
-                       str(replay_json), timeout_s=300)
+                       str(replay_json), timeout_s=REPLAY_TIMEOUT_S)
     replayed = json.loads(replay_json.read_text())["missions"]
     assert len(replayed) == 1, again.stdout + again.stderr
     assert (replayed[0]["seed"], replayed[0]["home"], replayed[0]["place"], replayed[0]["faults"]) == \

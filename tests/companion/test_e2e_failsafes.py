@@ -9,8 +9,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from companion.autopilot_clock import AutopilotClockConfig
 from companion.control import request
-from tests.companion.e2e import assert_logs_intact, wait_until
+from tests.companion.e2e import SPEEDUP, assert_logs_intact, wait_until
 from tests.helpers.sitl import REPO_ROOT
 
 APARTMENT = REPO_ROOT / "config" / "rooms" / "apartment.yaml"
@@ -59,9 +60,15 @@ def fly_with_fault_on_the_leg(flight, spec, to="armchair", timeout_s=150.0):  # 
 
 
 def test_link_cut_lands_after_heartbeat_loss(flight_factory):  # type: ignore[no-untyped-def]
+    # On the autopilot clock a silent link is noticed after hold_s of wall time, SPEEDUP x hold_s of the
+    # SITL's (docs/simulated-time.md), and then the timeout runs. The cut outlasts both twice over, however
+    # fast the SITL really runs: a 5 s cut at 10x ended just as the clock began to run free, and the first
+    # thing the companion saw was the flight controller's own offboard-loss landing (fc_failsafe).
+    heartbeat_timeout_s = 1.5
+    cut_s = 2 * (SPEEDUP * AutopilotClockConfig().hold_s + heartbeat_timeout_s)
     f = flight_factory(APARTMENT, "--fault-control",
-                       config=merged(FAST, {"link": {"heartbeat_timeout_s": 1.5}})).start_sitl()
-    rc = fly_with_fault_on_the_leg(f, "cut:5@0")
+                       config=merged(FAST, {"link": {"heartbeat_timeout_s": heartbeat_timeout_s}})).start_sitl()
+    rc = fly_with_fault_on_the_leg(f, f"cut:{cut_s:g}@0")
     assert rc == 1, f.output()
     assert [e["reason"] for e in failsafes(f)][:1] == ["heartbeat_lost"]
     assert_landed_disarmed(f)
