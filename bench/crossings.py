@@ -4,9 +4,11 @@ Each crossing is one mission (SITL + ``companion fly --clock autopilot`` + the i
 campaign's runner): dock -> a random place -> dock, with one person who walks once across the outbound path
 at a random point of it (25-75 % of its length), a random angle to it (45-90 degrees, either side), a random
 speed (1.0-1.4 m/s) and a random timing (reaching the crossing point 3 s before to 3 s after the drone's
-passage, measured on one flight per place with nobody there before the crossings; ``--no-calibrate``: from
-an estimate of when the outbound leg starts, which ran 7-13 s early), then stands at the end of the walk
-(1.8-2.5 m from the path, in free space). The report's "timing as flown" says how close the walks came.
+passage, counted from the vehicle's takeoff on the SITL's clock and measured on one flight per place with
+nobody there before the crossings; ``--no-calibrate``: from the planned time along the leg, which starts
+3.9 s after the takeoff), then stands at the end of the walk (1.8-2.5 m from the path, in free space). The
+report's "timing as flown" says how close the walks came to the vehicle's actual passage, which comes later
+when it slowed or waited for the person.
 Reported per crossing and in all:
 
 - contacts (the watcher's unsafe-by-person verdict; target 0) and the outcome table;
@@ -49,6 +51,7 @@ sys.path.insert(0, str(ROOT))
 from companion.campaign.draw import Mission, PersonWalk  # noqa: E402
 from companion.campaign.homes import Home  # noqa: E402
 from companion.campaign.runner import MissionRecord, run_mission  # noqa: E402
+from companion.campaign.watcher import takeoff_s  # noqa: E402
 from mission.planner import PlannerConfig, plan_path  # noqa: E402
 from mission.roommap import RoomMap, load_map  # noqa: E402
 
@@ -56,12 +59,14 @@ MAP = ROOT / "config" / "rooms" / "apartment.yaml"
 INSTANCE0 = 170
 PERSON_RADIUS_M = 0.25
 PERSON_HEIGHT_M = 1.7
-# SITL start to the outbound leg's first setpoint (preflight, arming, the 1 m takeoff), simulated seconds,
-# measured on the watcher's track (armed at 15 s, the outbound leg about 8 s later). Used only with
-# --no-calibrate: the flights ran 7-13 s later than this plus the planned time in the median (17 Dec), so the
-# walks mostly came long before the vehicle. By default each place is flown once with nobody there first and
-# the walks are timed from the vehicle's measured passage (Calibration).
-OUTBOUND_STARTS_S = 23.5
+# The walks start on the SITL's takeoff clock (world ``start_after: takeoff``): how long the companion takes
+# to start, plan and arm varies by 15 s of simulated time at speedup 2 on a loaded machine, and walks timed
+# from the SITL's boot came a median 10 s before the vehicle (17 Dec). Takeoff to the outbound leg's first
+# metre is steady: 3.84-3.96 s on the four places' flights (watcher tracks, 17 Dec), used with --no-calibrate.
+# By default each place is flown once with nobody there first and the walks are timed from the vehicle's
+# measured passage after its takeoff (Calibration).
+TAKEOFF_TO_OUTBOUND_S = 3.9
+TAKEOFF_RISE_M = 0.02  # the watcher's track says the vehicle took off once it is this far above where it stood
 
 
 def airborne_track(folder: Path) -> np.ndarray | None:
@@ -75,20 +80,44 @@ def airborne_track(folder: Path) -> np.ndarray | None:
     return air if len(air) else None
 
 
+def track_takeoff_s(rows: np.ndarray) -> float | None:
+    """The first sample (boot s) at which the watcher's track (N, 5) rose TAKEOFF_RISE_M above its first
+    point; the SITL's own takeoff, which starts the walks, comes within one 40 ms sample before it."""
+    if not len(rows):
+        return None
+    up = np.flatnonzero(rows[:, 3] > rows[0, 3] + TAKEOFF_RISE_M)
+    return float(rows[up[0], 0]) if len(up) else None
+
+
+def folder_takeoff_s(folder: Path) -> float | None:
+    """The SITL's takeoff (boot s) from its STATUSTEXT in the watcher's texts; None without one."""
+    try:
+        return takeoff_s((folder / "watcher-texts.txt").read_text().splitlines())
+    except OSError:
+        return None
+
+
 class Calibration:
     """When the vehicle passes each point of the way out to each place, from one flight per place with nobody
     there (sensing on, the same speed-up): the watcher's airborne track up to its first arrival at the place."""
 
     def __init__(self, tracks: dict[str, np.ndarray]):
-        self.tracks = tracks  # place -> (N, 3): boot s, x, y of the way out
+        self.tracks = tracks  # place -> (N, 3): s since the takeoff, x, y of the way out
 
     @classmethod
     def from_folders(cls, folders: dict[str, Path], room: RoomMap) -> Calibration:
         tracks = {}
         for place, folder in folders.items():
             air = airborne_track(folder)
-            if air is None:
+            try:
+                rows = np.loadtxt(folder / "watcher-samples.csv", delimiter=",", skiprows=1, ndmin=2)
+            except (OSError, ValueError):
                 continue
+            took_off = track_takeoff_s(rows)
+            if air is None or took_off is None:
+                continue
+            air = air.copy()
+            air[:, 0] -= took_off
             goal = np.asarray(room.places[place][:2], dtype=float)
             there = np.flatnonzero(np.hypot(air[:, 1] - goal[0], air[:, 2] - goal[1]) < 0.3)
             if len(there):
@@ -165,11 +194,11 @@ def draw_crossing(index: int, seed: int, room: RoomMap, plans: dict[str, Any],
         speed = round(float(rng.uniform(1.0, 1.4)), 2)
         offset = round(float(rng.uniform(-3.0, 3.0)), 2)
         measured = None if calibration is None else calibration.passage_s(place, point)
-        passage_s = measured if measured is not None else OUTBOUND_STARTS_S + float(traj.time_s[i])
-        start_s = max(0.0, passage_s + offset - before / speed)
+        passage_s = measured if measured is not None else TAKEOFF_TO_OUTBOUND_S + float(traj.time_s[i])
+        start_s = max(0.0, passage_s + offset - before / speed)  # after the takeoff
         person = PersonWalk((round(float(start[0]), 3), round(float(start[1]), 3)),
                             (round(float(end[0]), 3), round(float(end[1]), 3)), speed, round(start_s, 2),
-                            PERSON_RADIUS_M, PERSON_HEIGHT_M, loop=False)
+                            PERSON_RADIUS_M, PERSON_HEIGHT_M, loop=False, start_after="takeoff")
         return Crossing(index, int(rng.integers(2**31 - 1)), place, round(fraction, 3), round(angle, 1), speed,
                         offset, person, (round(float(point[0]), 3), round(float(point[1]), 3)))
 
@@ -186,11 +215,12 @@ def realised_offset_s(c: Crossing, folder: Path, point_xy: np.ndarray) -> float 
     """When the person reached the crossing point minus when the vehicle passed closest to it (simulated s,
     from the watcher's track); None without an airborne track."""
     air = airborne_track(folder)
-    if air is None:
+    took_off = folder_takeoff_s(folder) if c.person.start_after == "takeoff" else 0.0
+    if air is None or took_off is None:
         return None
     k = int(np.argmin(np.hypot(air[:, 1] - point_xy[0], air[:, 2] - point_xy[1])))
     a = np.asarray(c.person.a_xy_m)
-    at_point_s = c.person.start_s + float(np.linalg.norm(point_xy - a)) / c.person.speed_m_s
+    at_point_s = took_off + c.person.start_s + float(np.linalg.norm(point_xy - a)) / c.person.speed_m_s
     return round(at_point_s - float(air[k, 0]), 2)
 
 

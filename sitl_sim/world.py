@@ -9,12 +9,16 @@ A world file (YAML) adds to the room map the SITL flies in::
       - {shape: box, center: [5.0, 3.0], size: [0.5, 0.5], height: 0.9}
     actors:
       - {kind: person, radius: 0.25, height: 1.7, path: [[1, 3], [5, 3]], speed_m_s: 1.0,
-         start_s: 5, pauses: [{at: 1, s: 10}], loop: false}
+         start_s: 5, pauses: [{at: 1, s: 10}], loop: false, start_after: boot}
 
 Actors are vertical cylinders (``radius`` m, from the floor up to ``height`` m) that walk their ``path``
-(room frame x, y in metres) at ``speed_m_s``, in simulated seconds from the SITL's start. Before
-``start_s`` an actor stands at its first point; ``pauses`` make it wait ``s`` seconds each time it reaches
-path point ``at``; ``loop: true`` walks the path back and forth for ever, else it stops at the last point.
+(room frame x, y in metres) at ``speed_m_s``, in simulated seconds from the SITL's start, or with
+``start_after: takeoff`` from the vehicle's first takeoff (the moment it first leaves the ground armed; the
+SITL says when, in a STATUSTEXT "world: actors start at takeoff, t=S s"; until then such an actor stands at
+its first point). A scripted walk then meets the vehicle however long the companion took to start, plan
+and arm. Before ``start_s`` an actor stands at its first point; ``pauses`` make it wait ``s`` seconds
+each time it reaches path point ``at``; ``loop: true`` walks the path back and forth for ever, else it
+stops at the last point.
 A path of one point is someone standing still.
 
 Pure: no sockets, clocks or printing. Validation raises :class:`~mission.errors.MapError` (one line:
@@ -34,7 +38,7 @@ from mission.geometry import Box, Obstacle
 from mission.roommap import FieldParser, RoomMap, parse_map, read_yaml_file
 
 _TOP_KEYS = {"name", "description", "map", "obstacles", "actors"}
-_ACTOR_KEYS = {"kind", "radius", "height", "path", "speed_m_s", "start_s", "pauses", "loop"}
+_ACTOR_KEYS = {"kind", "radius", "height", "path", "speed_m_s", "start_s", "pauses", "loop", "start_after"}
 _PAUSE_KEYS = {"at", "s"}
 _MAX_FILE_BYTES = 4 * 1024 * 1024
 
@@ -43,6 +47,16 @@ class ActorKind(Enum):
     PERSON = "person"
     PET = "pet"
     OBJECT = "object"
+
+
+class StartAfter(Enum):
+    """What an actor's ``start_s`` counts from."""
+
+    BOOT = "boot"  # the SITL's start (time_boot_ms 0)
+    TAKEOFF = "takeoff"  # the vehicle's first takeoff
+
+
+TAKEOFF_TEXT = "world: actors start at takeoff, t={:.3f} s"  # the SITL's STATUSTEXT (boot seconds)
 
 
 @dataclass(frozen=True)
@@ -65,6 +79,7 @@ class Actor:
     start_s: float = 0.0
     pauses: tuple[Pause, ...] = ()
     loop: bool = False
+    start_after: StartAfter = StartAfter.BOOT
     _knot_t: tuple[float, ...] = field(init=False, repr=False, compare=False)
     _knots: tuple[tuple[float, float], ...] = field(init=False, repr=False, compare=False)
 
@@ -78,8 +93,15 @@ class Actor:
         """Duration of one walk (one way without ``loop``, there and back with it), pauses included."""
         return self._knot_t[-1]
 
+    def clock_s(self, boot_s: float, takeoff_s: float | None) -> float:
+        """This actor's time at the SITL's ``boot_s``: ``boot_s`` itself, or with ``start_after: takeoff`` the
+        seconds since ``takeoff_s`` (minus infinity before the takeoff, or without one)."""
+        if self.start_after is StartAfter.BOOT:
+            return boot_s
+        return -math.inf if takeoff_s is None else boot_s - takeoff_s
+
     def position_xy_m(self, time_s: float) -> tuple[float, float]:
-        """Room-frame (x, y) in metres at simulated time ``time_s`` (seconds from the SITL's start)."""
+        """Room-frame (x, y) in metres at time ``time_s`` of the actor's clock (:meth:`clock_s`)."""
         tau = time_s - self.start_s
         knots, times = self._knots, self._knot_t
         period = times[-1]
@@ -96,7 +118,9 @@ class Actor:
         return x0 + f * (x1 - x0), y0 + f * (y1 - y0)
 
     def velocity_xy_m_s(self, time_s: float, dt_s: float = 1e-3) -> tuple[float, float]:
-        """Room-frame velocity (m/s) at ``time_s`` (backward difference over ``dt_s``)."""
+        """Room-frame velocity (m/s) at ``time_s`` of its clock (backward difference over ``dt_s``)."""
+        if not math.isfinite(time_s):
+            return 0.0, 0.0
         x1, y1 = self.position_xy_m(time_s)
         x0, y0 = self.position_xy_m(time_s - dt_s)
         return (x1 - x0) / dt_s, (y1 - y0) / dt_s
@@ -142,6 +166,10 @@ class World:
         """Collision names of the extra obstacles: ``extra[K] (box|cylinder)``."""
         return [f"extra[{k}] ({'box' if isinstance(o, Box) else 'cylinder'})"
                 for k, o in enumerate(self.obstacles)]
+
+    @property
+    def starts_at_takeoff(self) -> bool:
+        return any(a.start_after is StartAfter.TAKEOFF for a in self.actors)
 
     def actor_names(self) -> list[str]:
         """Collision names of the actors: ``KIND actors[K]`` (e.g. ``person actors[0]``)."""
@@ -194,6 +222,10 @@ class _Checker(FieldParser):
         loop = d.get("loop", False)
         if not isinstance(loop, bool):
             raise self.fail(f"{key}.loop", "must be true or false", loop)
+        after = d.get("start_after", StartAfter.BOOT.value)
+        if after not in [a.value for a in StartAfter]:
+            raise self.fail(f"{key}.start_after", f"must be one of {', '.join(a.value for a in StartAfter)}",
+                            after)
         raw_pauses = d.get("pauses", []) or []
         if not isinstance(raw_pauses, list):
             raise self.fail(f"{key}.pauses", "must be a list of {at: INDEX, s: SECONDS}", raw_pauses)
@@ -205,7 +237,8 @@ class _Checker(FieldParser):
             if isinstance(at, bool) or not isinstance(at, int) or not 0 <= at < len(path):
                 raise self.fail(f"{where}.at", f"must be a path index 0..{len(path) - 1}", at)
             pauses.append(Pause(at, self.number(f"{where}.s", pd["s"], 0.0, strict=True)))
-        return Actor(ActorKind(d["kind"]), radius, height, tuple(path), speed, start, tuple(pauses), loop)
+        return Actor(ActorKind(d["kind"]), radius, height, tuple(path), speed, start, tuple(pauses), loop,
+                     StartAfter(after))
 
 
 def parse_world(data: Any, room_map: RoomMap, source: str = "<memory>") -> World:

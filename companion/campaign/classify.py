@@ -41,6 +41,7 @@ class WatcherRecord:
     ever_armed: bool
     final_armed: bool
     sitl_exit: int | None = None  # the SITL's exit status if it died during the flight, else None
+    takeoff_s: float | None = None  # the SITL's STATUSTEXT "world: actors start at takeoff, t=S s"
 
 
 @dataclass(frozen=True)
@@ -81,7 +82,8 @@ def min_person_distance_m(person: PersonWalk | None, w: WatcherRecord) -> float 
     mask = _airborne(w)
     if person is None or not mask.any():
         return None
-    return float(np.min(person.distance_m(np.asarray(w.boot_s)[mask], np.asarray(w.position_m)[mask])))
+    return float(np.min(person.distance_m(np.asarray(w.boot_s)[mask], np.asarray(w.position_m)[mask],
+                                          w.takeoff_s)))
 
 
 def classify(room_map: RoomMap, place: str, person: PersonWalk | None, w: WatcherRecord,

@@ -49,21 +49,26 @@ class PersonWalk:
     radius_m: float
     height_m: float
     loop: bool = True
+    start_after: str = "boot"  # or "takeoff": ``start_s`` from the vehicle's first takeoff (the world file's key)
 
-    def position_xy_m(self, time_s: np.ndarray) -> np.ndarray:
-        """Where the person stands at simulated times ``time_s`` (n,): (n, 2) metres."""
+    def position_xy_m(self, time_s: np.ndarray, takeoff_s: float | None = None) -> np.ndarray:
+        """Where the person stands at simulated times ``time_s`` (n,): (n, 2) metres. A walk that starts at
+        takeoff needs the SITL's ``takeoff_s`` (its STATUSTEXT); without one the person stood at ``a``."""
         a, b = np.asarray(self.a_xy_m), np.asarray(self.b_xy_m)
         length = float(np.linalg.norm(b - a))
-        walked = np.clip(np.asarray(time_s, dtype=float) - self.start_s, 0.0, None) * self.speed_m_s
+        t = np.asarray(time_s, dtype=float)
+        if self.start_after == "takeoff":
+            t = t - takeoff_s if takeoff_s is not None else np.full_like(t, -np.inf)
+        walked = np.clip(t - self.start_s, 0.0, None) * self.speed_m_s
         if not self.loop:
             walked = np.minimum(walked, length)
         phase = np.mod(walked, 2.0 * length)
         along = np.where(phase <= length, phase, 2.0 * length - phase) / length
         return a + along[:, None] * (b - a)
 
-    def distance_m(self, time_s: np.ndarray, points_m: np.ndarray) -> np.ndarray:
+    def distance_m(self, time_s: np.ndarray, points_m: np.ndarray, takeoff_s: float | None = None) -> np.ndarray:
         """Distance from points (n, 3) at times (n,) to the person's cylinder surface (0 inside), metres."""
-        xy = self.position_xy_m(time_s)
+        xy = self.position_xy_m(time_s, takeoff_s)
         horizontal = np.clip(np.linalg.norm(points_m[:, :2] - xy, axis=1) - self.radius_m, 0.0, None)
         above = np.clip(points_m[:, 2] - self.height_m, 0.0, None)
         return np.hypot(horizontal, above)
@@ -72,7 +77,8 @@ class PersonWalk:
         """The world file's actor entry (docs/sensing-sitl.md)."""
         return {"kind": "person", "radius": self.radius_m, "height": self.height_m,
                 "path": [list(self.a_xy_m), list(self.b_xy_m)], "speed_m_s": self.speed_m_s,
-                "start_s": self.start_s, "loop": self.loop}
+                "start_s": self.start_s, "loop": self.loop,
+                **({"start_after": self.start_after} if self.start_after != "boot" else {})}
 
 
 @dataclass(frozen=True)

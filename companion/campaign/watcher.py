@@ -8,6 +8,7 @@ ground-station link alive, and it asks for LOCAL_POSITION_NED at 25 Hz.
 
 from __future__ import annotations
 
+import re
 import threading
 import time
 from dataclasses import dataclass, field
@@ -21,6 +22,18 @@ from .classify import WatcherRecord
 
 LOCAL_POSITION_NED_ID = 32
 MAV_CMD_SET_MESSAGE_INTERVAL = 511
+
+
+_TAKEOFF = re.compile(r"world: actors start at takeoff, t=([0-9.]+) s")  # sitl_sim.world.TAKEOFF_TEXT
+
+
+def takeoff_s(texts: list[str]) -> float | None:
+    """The SITL's time of the first takeoff, from its STATUSTEXT for actors that start then; None without."""
+    for t in texts:
+        m = _TAKEOFF.fullmatch(t)
+        if m:
+            return float(m.group(1))
+    return None
 
 
 @dataclass
@@ -92,7 +105,7 @@ class Watcher:
             pos = np.asarray(self.position_m, dtype=float).reshape(-1, 3)
             return WatcherRecord(np.asarray(self.boot_s, dtype=float), pos, np.asarray(self.armed_at, dtype=bool),
                                  tuple(t for t in self.texts if t.startswith("collision")), self.ever_armed,
-                                 self.armed, sitl_exit)
+                                 self.armed, sitl_exit, takeoff_s(self.texts))
 
     def write(self, folder: Path) -> None:
         """The track (watcher-samples.csv) and every STATUSTEXT (watcher-texts.txt) into ``folder``."""

@@ -4,6 +4,8 @@
 
 - records a collision when the vehicle's sphere touches an actor (``person actors[0]`` ...), once per
   contact episode, with the speed of the vehicle relative to the actor (the actor does not push);
+- starts the clock of the actors that start at takeoff (``start_after: takeoff``) when the vehicle first
+  leaves the ground, and says so (STATUSTEXT ``world.TAKEOFF_TEXT``);
 - captures an ``OBSTACLE_DISTANCE`` scan and ``DISTANCE_SENSOR`` readings on their schedules (simulated
   time), from the true vehicle pose and the actors' positions at the capture time, and delivers each
   ``latency_s`` later on the API link as component ``component_id`` (158, MAV_COMP_ID_PERIPHERAL);
@@ -21,7 +23,8 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from mission.roommap import RoomMap
 
-from ..world import World
+from ..protocol import SEV_INFO
+from ..world import TAKEOFF_TEXT, World
 from . import model
 from .model import MAV_COMP_ID_PERIPHERAL, ProximityConfig, RangefinderConfig
 from .raycast import Primitives, Scene, vertical_distances
@@ -58,6 +61,7 @@ class SensorSuite:
         self._actor_r = np.array([a.radius_m for a in world.actors], dtype=float)
         self._actor_top = np.array([a.height_m for a in world.actors], dtype=float)
         self._next_contact_s = 0.0
+        self.takeoff_s: float | None = None  # the vehicle's first takeoff (simulated s), the takeoff actors' 0
         self._bin_angles_rad = np.radians(proximity.bin_angles_deg()) if proximity is not None else np.zeros(0)
         self._actor_names = world.actor_names()
         self._radius_m = float(vehicle.params.radius_m)
@@ -82,7 +86,8 @@ class SensorSuite:
 
     # -- geometry ------------------------------------------------------------------------------------
     def _actor_xy(self, time_s: float) -> np.ndarray:
-        return np.array([a.position_xy_m(time_s) for a in self.world.actors], dtype=float).reshape(-1, 2)
+        return np.array([a.position_xy_m(a.clock_s(time_s, self.takeoff_s)) for a in self.world.actors],
+                        dtype=float).reshape(-1, 2)
 
     def true_scan_m(self, time_s: float, position_m: tuple[float, float, float], yaw_rad: float) -> np.ndarray:
         """True distances (m) of the 72 proximity rays at ``time_s`` (walls, obstacles, extras, actors)."""
@@ -99,7 +104,7 @@ class SensorSuite:
         x, y, z = position_m
         down, up = vertical_distances(position_m, self.static, self.room_size_m[2])
         for a in self.world.actors:  # standing on the floor: only their tops can lie below the vehicle
-            ax, ay = a.position_xy_m(time_s)
+            ax, ay = a.position_xy_m(a.clock_s(time_s, self.takeoff_s))
             if (x - ax) ** 2 + (y - ay) ** 2 <= a.radius_m ** 2 and a.height_m <= z:
                 down = min(down, z - a.height_m)
         return down, up
@@ -109,6 +114,10 @@ class SensorSuite:
         """One step of ``endpoint`` (a :class:`~sitl_sim.endpoint.Endpoint`) at its ``now_s``."""
         now_s = endpoint.now_s
         faults = endpoint.faults
+        if self.takeoff_s is None and endpoint.commander.took_off:
+            self.takeoff_s = now_s
+            if self.world.starts_at_takeoff:
+                endpoint.commander.announce(SEV_INFO, TAKEOFF_TEXT.format(now_s))
         if self.world.actors and now_s >= self._next_contact_s:
             self._next_contact_s = max(self._next_contact_s + CONTACT_PERIOD_S, now_s)
             self._contacts(now_s)
@@ -166,14 +175,15 @@ class SensorSuite:
         x, y, z = (float(c) for c in st.position_m)
         r = self._radius_m
         for k, actor in enumerate(self.world.actors):
-            ax, ay = actor.position_xy_m(now_s)
+            clock_s = actor.clock_s(now_s, self.takeoff_s)
+            ax, ay = actor.position_xy_m(clock_s)
             d_h = math.hypot(x - ax, y - ay) - actor.radius_m
             d_v = z - actor.height_m
             gap = math.hypot(max(d_h, 0.0), max(d_v, 0.0)) + min(max(d_h, d_v), 0.0)
             if gap < r:
                 if k not in self._in_contact:
                     self._in_contact.add(k)
-                    vx, vy = actor.velocity_xy_m_s(now_s)
+                    vx, vy = actor.velocity_xy_m_s(clock_s)
                     v = st.velocity_m_s
                     speed = math.sqrt((float(v[0]) - vx) ** 2 + (float(v[1]) - vy) ** 2 + float(v[2]) ** 2)
                     self.vehicle.record_collision(self._actor_names[k], speed)

@@ -9,6 +9,7 @@ import pytest
 
 from companion.campaign.classify import CompanionRecord, Outcome, WatcherRecord, classify
 from companion.campaign.draw import PersonWalk
+from companion.campaign.watcher import takeoff_s
 from mission.roommap import parse_map
 
 ROOM = parse_map({"name": "t", "room": {"size": [6.0, 4.0, 2.5]},
@@ -109,3 +110,20 @@ def test_the_person_walks_back_and_forth_from_its_start_time() -> None:
     assert xy[:, 1] == pytest.approx(0.0)
     d = walk.distance_m(np.array([3.0, 3.0]), np.array([[2.0, 1.0, 1.0], [2.0, 0.0, 2.7]]))
     assert d == pytest.approx([0.75, 1.0])
+
+
+def test_a_walk_that_starts_at_takeoff_is_placed_from_the_sitls_takeoff_text() -> None:
+    walk = PersonWalk((0.0, 0.0), (2.0, 0.0), 1.0, 1.0, 0.25, 1.7, loop=False, start_after="takeoff")
+    times = np.array([0.0, 10.0, 11.0, 12.0, 20.0])
+    assert walk.position_xy_m(times, takeoff_s=10.0)[:, 0] == pytest.approx([0.0, 0.0, 0.0, 1.0, 2.0])
+    assert walk.position_xy_m(times)[:, 0] == pytest.approx(0.0)  # without the SITL's word it stood at a
+    assert walk.actor()["start_after"] == "takeoff"
+    assert "start_after" not in PersonWalk((0.0, 0.0), (2.0, 0.0), 1.0, 1.0, 0.25, 1.7).actor()  # boot: default
+    assert takeoff_s(["Armed by external command", "world: actors start at takeoff, t=12.340 s"]) == 12.34
+    assert takeoff_s(["Takeoff complete"]) is None
+    # the vehicle hovers at (1.5, 0, 1) from 0 to 20 s: the walk reaches it at 12.5 s only if it took off at 10 s
+    hover = WatcherRecord(np.linspace(0.0, 20.0, 201), np.tile([1.5, 0.0, 1.0], (201, 1)), np.ones(201, bool), (),
+                          True, False, takeoff_s=10.0)
+    assert classify(ROOM, "shelf", walk, hover, DONE).min_person_distance_m == pytest.approx(0.0)
+    late = replace(hover, takeoff_s=25.0)  # the walk would start after the last sample: 1.5 m - 0.25 m
+    assert classify(ROOM, "shelf", walk, late, DONE).min_person_distance_m == pytest.approx(1.25, abs=1e-6)

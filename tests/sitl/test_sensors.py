@@ -16,7 +16,7 @@ from sitl_sim.sensors import model
 from sitl_sim.sensors.model import UNKNOWN_CM, ProximityConfig, RangefinderConfig
 from sitl_sim.sensors.raycast import Primitives, ray_distances, vertical_distances
 from sitl_sim.sensors.suite import SensorSuite
-from sitl_sim.world import Actor, ActorKind, World, with_extras
+from sitl_sim.world import TAKEOFF_TEXT, Actor, ActorKind, StartAfter, World, with_extras
 from tests.helpers.pipes import OPEN_ROOM, PipeClient, make_endpoint
 
 ROOM = (10.0, 10.0, 3.0)
@@ -170,6 +170,28 @@ def test_actor_contact_is_a_collision_counted_once_per_episode() -> None:
     c.run(4.0)  # back through the vehicle: a second episode
     assert len(c.ep.vehicle.collision_events) == 2 and c.ep.stats()["collisions"] == 2
     assert c.ep.vehicle.state.collisions == 2
+
+
+def test_a_walk_on_the_takeoff_clock_starts_when_the_vehicle_leaves_the_ground_and_the_sitl_says_when() -> None:
+    # a pet 1 m east of the vehicle walks 2 m further east 0.5 s after the takeoff, however late that is
+    walk = Actor(ActorKind.PET, 0.2, 0.4, ((3.0, 2.0), (5.0, 2.0)), speed_m_s=1.0, start_s=0.5,
+                 start_after=StartAfter.TAKEOFF)
+    c = _piped(World(actors=(walk,)), ProximityConfig.lidar360(noise_std_m=0.0, dropout=0.0, latency_s=0.0), None)
+    suite = c.ep.sensing
+    assert isinstance(suite, SensorSuite)
+    c.run(3.0)  # disarmed on the floor for 3 s: the pet stands
+    assert suite.takeoff_s is None and suite._actor_xy(c.ep.now_s).tolist() == [[3.0, 2.0]]
+    c.command(400, 1)  # arm
+    c.command(22, 0, 0, 0, math.nan, math.nan, math.nan, 1.0)  # take off to 1 m
+    c.run(1.0)
+    assert c.ep.commander.took_off and suite.takeoff_s is not None and 3.0 < suite.takeoff_s < 4.0
+    texts = [t for t in c.texts() if t.startswith("world:")]
+    assert texts == [TAKEOFF_TEXT.format(suite.takeoff_s)]
+    walked_m = suite._actor_xy(c.ep.now_s)[0, 0] - 3.0  # 1 m/s from takeoff + 0.5 s
+    assert walked_m == pytest.approx(max(c.ep.now_s - suite.takeoff_s - 0.5, 0.0), abs=1e-6)
+    c.run(3.0)
+    assert suite._actor_xy(c.ep.now_s).tolist() == [[5.0, 2.0]]  # at the end of its walk
+    assert [t for t in c.texts() if t.startswith("world:")] == texts  # said once
 
 
 def test_options_default_to_no_sensors_without_a_world_and_name_extra_obstacles(tmp_path: Path) -> None:

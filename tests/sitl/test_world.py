@@ -12,7 +12,7 @@ from mission.errors import MapError
 from mission.geometry import Box, Cylinder
 from mission.roommap import load_map
 from sitl_sim import cli
-from sitl_sim.world import Actor, ActorKind, Pause, World, load_world, parse_world, with_extras
+from sitl_sim.world import Actor, ActorKind, Pause, StartAfter, World, load_world, parse_world, with_extras
 
 ROOT = Path(__file__).resolve().parents[2]
 OPEN_ROOM = Path(__file__).parent / "rooms" / "open.yaml"
@@ -30,6 +30,22 @@ def test_actor_stands_at_its_first_point_until_start_then_walks_at_its_speed() -
     assert a.position_xy_m(100.0) == pytest.approx((4.0, 5.0))  # no loop: stays at the end
     assert math.hypot(*a.velocity_xy_m_s(6.0)) == pytest.approx(2.0, rel=1e-6)
     assert a.velocity_xy_m_s(8.0) == pytest.approx((0.0, 0.0))
+
+
+def test_an_actor_on_the_takeoff_clock_stands_until_the_takeoff_then_keeps_its_timing_from_there() -> None:
+    a = person([(1.0, 1.0), (4.0, 5.0)], speed_m_s=2.0, start_s=5.0, start_after=StartAfter.TAKEOFF)
+    assert a.clock_s(100.0, None) == -math.inf  # no takeoff yet: it stands at its first point
+    assert a.position_xy_m(a.clock_s(100.0, None)) == (1.0, 1.0)
+    assert a.velocity_xy_m_s(a.clock_s(100.0, None)) == (0.0, 0.0)
+    # took off at 30 s: the walk starts 5 s later and is 2 m along its leg 1 s after that
+    assert a.position_xy_m(a.clock_s(35.0, 30.0)) == (1.0, 1.0)
+    assert a.position_xy_m(a.clock_s(36.0, 30.0)) == pytest.approx((1.0 + 3 * 0.4, 1.0 + 4 * 0.4))
+    boot = person([(1.0, 1.0), (4.0, 5.0)], speed_m_s=2.0, start_s=5.0)
+    assert boot.clock_s(36.0, 30.0) == 36.0  # the default counts from the SITL's start
+    w = parse_world({"actors": [{"kind": "person", "radius": 0.25, "height": 1.7, "path": [[1, 1], [4, 5]],
+                                 "speed_m_s": 2.0, "start_s": 5.0, "start_after": "takeoff"}]},
+                    load_map(OPEN_ROOM))
+    assert w.actors[0] == a and w.starts_at_takeoff and not World(actors=(boot,)).starts_at_takeoff
 
 
 def test_actor_pauses_at_a_path_index() -> None:
@@ -104,7 +120,9 @@ def test_parse_world_builds_obstacles_and_actors() -> None:
      "w.yaml: actors[0].loop: must be true or false (got 'yes')"),
     ({"actors": [{"kind": "person", "radius": 0.2, "height": 1, "path": [[1, 1]], "walk": 1}]},
      "w.yaml: actors[0].walk: unknown key; expected one of height, kind, loop, path, pauses, radius, "
-     "speed_m_s, start_s"),
+     "speed_m_s, start_after, start_s"),
+    ({"actors": [{"kind": "person", "radius": 0.2, "height": 1, "path": [[1, 1]], "start_after": "arming"}]},
+     "w.yaml: actors[0].start_after: must be one of boot, takeoff (got 'arming')"),
 ])
 def test_bad_worlds_are_exact_one_line_errors(data: object, message: str) -> None:
     with pytest.raises(MapError) as err:
