@@ -50,6 +50,11 @@ LOOK_TRAVEL_MARGIN_RAD = math.radians(10.0)
 # whom the nose, turned as far as keeps the way ahead in view, still does not bring into it is passed at the
 # crawl, the nose right at them. Measured (crossing 5, the next run): passing at 0.5 m/s, the nose turned,
 # someone 84-91 deg off the way ahead stayed out of view, set off at 1.13 m/s and reached the vehicle.
+# Whether the turned nose brings them into view is judged with the person LOOK_TRAVEL_MARGIN_RAD inside the
+# field of view's edge: measured (crossing 5 with the walks timed from the takeoff, 17 Dec), someone 71-78 deg
+# off the way ahead was passed at 0.5 m/s with the nose turned 35 deg toward them, 36-43 deg off the nose at the
+# camera's 43.5 deg edge; their track stood still while they set off at the vehicle, and it saw them again
+# 0.9 m away, too late to back away.
 PASS_BESIDE_RANGE_M = 2.5
 PASS_BESIDE_M_S = 0.5
 PASS_BESIDE_MAX_OFF_RAD = math.radians(110.0)
@@ -101,13 +106,14 @@ def beside_unseen(gaps: list[tuple[float, Track]], sit: Situation, config: Sensi
     """The nearest person-like track (``gaps``: surface distance, track) within ``PASS_BESIDE_RANGE_M`` that
     a sensor with its nose on the way ahead does not see: more than half the field of view off the direction
     of travel, and not behind (at most ``PASS_BESIDE_MAX_OFF_RAD`` off it), with the speed to pass them at:
-    ``PASS_BESIDE_M_S`` where the nose, turned as far as keeps the way ahead in view, brings them into it,
-    else ``WATCH_CRAWL_M_S`` (the nose then turns right at them). None with a 360 deg sensor."""
+    ``PASS_BESIDE_M_S`` where the nose, turned as far as keeps the way ahead in view, brings them
+    ``LOOK_TRAVEL_MARGIN_RAD`` inside it, else ``WATCH_CRAWL_M_S`` (the nose then turns right at them). None
+    with a 360 deg sensor."""
     travel = travel_bearing(sit)
     if sit.scan is None or travel is None or sit.scan.half_fov_rad >= math.pi - 1e-6:
         return None
     half = sit.scan.half_fov_rad
-    seen_turned = half + look_off_travel_max_rad(sit.scan)
+    seen_turned = half - LOOK_TRAVEL_MARGIN_RAD + look_off_travel_max_rad(sit.scan)
     best: tuple[float, Track, float] | None = None
     for gap, tr in gaps:
         if gap > PASS_BESIDE_RANGE_M:

@@ -349,21 +349,24 @@ def test_someone_standing_beside_the_way_out_of_the_cameras_view_is_passed_slowl
             sit = replace(sit, scan=scan)
         return decide(ReactionState(), sit, CFG, NORMAL, ROOM)[0]
 
-    beside = standing(70.0, 1.5)
+    beside = standing(60.0, 1.5)
     passing = decision(beside)
     assert (passing.action, passing.reason) == (Reaction.SLOW, SenseReason.PERSON_AHEAD), passing
     assert passing.speed_m_s == pytest.approx(PASS_BESIDE_M_S)
     assert "watching them" in passing.detail and "beside the way" in passing.detail
     assert passing.look_at_xy_m == pytest.approx(beside.position_xy_m)
     assert passing.look_off_travel_max_rad == pytest.approx(math.radians(87.0 / 2 - 10.0), abs=1e-6)
-    assert decision(standing(-70.0, 1.5)).speed_m_s == pytest.approx(PASS_BESIDE_M_S)  # the other side too
+    assert decision(standing(-60.0, 1.5)).speed_m_s == pytest.approx(PASS_BESIDE_M_S)  # the other side too
     # 95 deg off the way ahead the nose, turned 33.5 deg, does not bring them into the camera's 43.5 deg: crawl,
-    # where the streamer turns it right at them (crossing 5 of the next run: 84-91 deg off, passed at 0.5 m/s)
-    further = standing(95.0, 1.5)
-    crawl = decision(further)
-    assert (crawl.action, crawl.speed_m_s) == (Reaction.SLOW, pytest.approx(WATCH_CRAWL_M_S)), crawl
-    assert crawl.detail.startswith("crawling, watching them") and crawl.look_at_xy_m == pytest.approx(
-        further.position_xy_m)
+    # where the streamer turns it right at them (crossing 5 of the next run: 84-91 deg off, passed at 0.5 m/s);
+    # nor 70 deg off, which would put them 36.5 deg off the nose, at the edge (crossing 5 with the walks timed
+    # from the takeoff: 71-78 deg off, passed at 0.5 m/s, their track lost at the edge)
+    for off_deg in (95.0, 70.0, -70.0):
+        further = standing(off_deg, 1.5)
+        crawl = decision(further)
+        assert (crawl.action, crawl.speed_m_s) == (Reaction.SLOW, pytest.approx(WATCH_CRAWL_M_S)), (off_deg, crawl)
+        assert crawl.detail.startswith("crawling, watching them") and crawl.look_at_xy_m == pytest.approx(
+            further.position_xy_m)
     for name, other in (("360 deg lidar", decision(beside, placed_scan(here, 0.0, T, sensor=LIDAR_360))),
                         ("in the camera's view", decision(standing(35.0, 1.9))),
                         ("behind the vehicle", decision(standing(150.0, 1.5))),
