@@ -89,6 +89,9 @@ class SafetyConfig:
     telemetry_timeout_s: float = 1.0
     battery_land_pct: float = 10.0  # in flight: below this, land now
     battery_min_v: float | None = None
+    # the voltage must stay below battery_min_v this long (s) to trip: a full pack sags under the takeoff's
+    # load for a moment (10.92 V on an 11.1 V pack at 10x). ArduPilot's BATT_LOW_TIMER is 10 s; PX4 filters it
+    battery_low_hold_s: float = 2.0
     max_replans: int = 3
     person_clearance_m: float = 0.5  # beyond the vehicle's 0.35 m, around people (sensing)
     # from the vehicle file (vehicle.file), not settable here: one model for planner, SITL and companion
@@ -213,6 +216,7 @@ _RANGES: dict[tuple[str, str], tuple[float, float]] = {
     ("link", "system_id"): (1, 255),
     ("link", "component_id"): (1, 255),
     ("safety", "battery_land_pct"): (0.0, 100.0),
+    ("safety", "battery_low_hold_s"): (0.0, 60.0),
     ("planner", "population"): (2, 10000),
     ("planner", "iterations"): (1, 100000),
     ("planner", "hs_iterations"): (0, 100000),

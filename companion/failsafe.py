@@ -96,6 +96,8 @@ class Context:
     clearance_fn: Callable[[np.ndarray], np.ndarray] | None = field(default=None, compare=False)
     battery_land_reserve_pct: float = 15.0
     battery_min_v: float | None = None
+    battery_low_hold_s: float = 0.0  # the voltage trips only once below battery_min_v this long
+    battery_v_low_s: float = 0.0  # how long it has been below (the supervisor's count)
     remaining_path_m: np.ndarray | None = field(default=None, compare=False)  # (N, 3), after a map update
     planner_failed: bool = False
     sensor_timeout_detail: str | None = None  # the perception core's failsafe detail, when it decided one
@@ -140,7 +142,8 @@ def battery_low(s: Snapshot, c: Context) -> Reason | None:
         return None
     if s.battery_pct is not None and s.battery_pct < c.battery_land_reserve_pct:
         return Reason.BATTERY_LOW
-    if c.battery_min_v is not None and s.battery_v is not None and s.battery_v < c.battery_min_v:
+    if (c.battery_min_v is not None and s.battery_v is not None and s.battery_v < c.battery_min_v
+            and c.battery_v_low_s >= c.battery_low_hold_s):
         return Reason.BATTERY_LOW
     return None
 

@@ -116,10 +116,12 @@ class FailsafeSupervisor:
         self._tracking = trk.TrackingState()
         self._tracking_key: tuple[Phase, int] | None = None
         self.worst = TrackingWorst()
+        self._v_low_since_s: float | None = None  # the pack's voltage below safety.battery_min_v since then
 
     def reset(self) -> None:
         self.tripped = []
         self._last = None
+        self._v_low_since_s = None
         self._tracking, self._tracking_key = trk.TrackingState(), None
         self.worst = TrackingWorst()
 
@@ -157,6 +159,8 @@ class FailsafeSupervisor:
             clearance_fn=self.clearance_fn,
             battery_land_reserve_pct=safety.battery_land_pct,
             battery_min_v=safety.battery_min_v,
+            battery_low_hold_s=safety.battery_low_hold_s,
+            battery_v_low_s=0.0 if self._v_low_since_s is None else now_s - self._v_low_since_s,
             remaining_path_m=exp.remaining_path_m,
             sensor_timeout_detail=exp.sensor_timeout_detail,
         )
@@ -164,6 +168,7 @@ class FailsafeSupervisor:
     def check(self, snap: Snapshot, exp: Expectation, now_s: float, *, log: bool = True) -> Verdict | None:
         """Run the chain; None when all is well, else the verdict (logged once per reason and phase,
         unless ``log`` is False: the operator hold reports only what ends it)."""
+        self._count_low_voltage(snap, now_s)
         age_s = snap.age_s("LOCAL_POSITION_NED")  # beyond the telemetry timeout the stale check acts first
         ctx = self.context(exp, now_s, min(age_s, self.cfg.safety.telemetry_timeout_s) if math.isfinite(age_s) else 0.0)
         judged = ctx.check_tracking and ctx.in_flight and has_target(snap, self.tracking_tolerances)
@@ -185,6 +190,14 @@ class FailsafeSupervisor:
             self._last = (key, now_s)
         return verdict
 
+
+    def _count_low_voltage(self, snap: Snapshot, now_s: float) -> None:
+        """Since when the voltage has been below ``safety.battery_min_v`` in every snapshot (None: it is not)."""
+        min_v = self.cfg.safety.battery_min_v
+        if min_v is None or snap.battery_v is None or snap.battery_v >= min_v:
+            self._v_low_since_s = None
+        elif self._v_low_since_s is None:
+            self._v_low_since_s = now_s
 
     def _judge_tracking(self, snap: Snapshot, exp: Expectation, ctx: fs.Context, now_s: float) -> str | None:
         """The tracking judgement against the autopilot's own target (:mod:`companion.tracking`): lag along

@@ -45,6 +45,7 @@ safety:
   telemetry_timeout_s: 1.0
   battery_land_pct: 10                # in flight: land now below this
   battery_min_v: null
+  battery_low_hold_s: 2.0             # below battery_min_v this long (s) before it lands
   max_replans: 3
 vehicle:
   file: null                          # vehicle model (mass, rotors, motors, battery, reserve); null: config/vehicle.yaml

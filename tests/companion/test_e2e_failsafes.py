@@ -89,7 +89,8 @@ def test_stale_telemetry_lands(flight_factory):  # type: ignore[no-untyped-def]
 
 # Below the takeoff's own sag on a full pack, above the sagged pack in flight. Measured (clean run, 17 Dec):
 # at 11.0 V a full pack read 10.92 V for a moment under the takeoff's load at 10x, and the companion landed
-# before its leg began; the 2.5 V sag puts the pack near 9.8 V on the leg.
+# before its leg began; the 2.5 V sag puts the pack near 9.8 V on the leg. (A dip like that no longer trips:
+# the voltage must stay below for safety.battery_low_hold_s, tests/companion/test_failsafe_supervisor.py.)
 SAG_MIN_V = 10.5
 
 

@@ -56,6 +56,10 @@ CASES = [
     (fs.battery_low, {}, {}, None),
     (fs.battery_low, {"battery_pct": 14.0}, {}, fs.Reason.BATTERY_LOW),
     (fs.battery_low, {"battery_v": 10.8}, {}, fs.Reason.BATTERY_LOW),
+    (fs.battery_low, {"battery_v": 10.8}, {"battery_low_hold_s": 2.0, "battery_v_low_s": 1.9}, None),
+    (fs.battery_low, {"battery_v": 10.8}, {"battery_low_hold_s": 2.0, "battery_v_low_s": 2.0},
+     fs.Reason.BATTERY_LOW),
+    (fs.battery_low, {"battery_pct": 14.0}, {"battery_low_hold_s": 2.0}, fs.Reason.BATTERY_LOW),  # % at once
     (fs.battery_low, {"battery_pct": None, "battery_v": None}, {}, None),
     (fs.predicted_breach, {}, {}, None),
     (fs.predicted_breach, {"position_m": (4.4, 2.0, 1.0), "velocity_m_s": (0.5, 0.0, 0.0)}, {},

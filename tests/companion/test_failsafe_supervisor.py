@@ -102,3 +102,29 @@ def test_the_judge_distances_scale_with_tracking_error_max_m():
     assert sup.tracking_tolerances.cross_track_max_m == pytest.approx(0.3)
     v = _check(sup, source, 104.0, (4.0, 2.4, 1.0), (1.0, 0.0, 0.0))  # 0.4 m across
     assert v is not None and v.detail.startswith("tracking cross_track")
+
+
+def test_a_voltage_dip_under_the_takeoffs_load_does_not_land_a_sagging_pack_does_after_the_hold():
+    """A full 3S pack read 10.92 V for a moment under the takeoff's load (clean run, 17 Dec) and a single
+    sample below ``battery_min_v`` landed the vehicle before its leg. The voltage now trips once it has stayed
+    below for ``safety.battery_low_hold_s`` (2 s); the percentage, which the autopilot filters, at once."""
+    sup, source = _leg({"battery_min_v": 11.0, "tracking_error_max_m": 5.0})
+
+    def check(now_s: float, volts: float, pct: float = 80.0):  # type: ignore[no-untyped-def]
+        sp = source.sample(now_s)
+        exp = Expectation(phase=Phase.LEG, in_flight=True, streaming=True, setpoint=sp, source=source,
+                          expected_modes=frozenset({"OFFBOARD"}))
+        snap = Snapshot(time_s=now_s, connected=True, heartbeat_age_s=0.1, mode="OFFBOARD", armed=True,
+                        position_m=sp.position_m, velocity_m_s=sp.velocity_m_s, battery_v=volts, battery_pct=pct,
+                        stream_ages_s=(("LOCAL_POSITION_NED", 0.0),))
+        v = sup.check(snap, exp, now_s)
+        return None if v is None else v.reason
+
+    ticks = [100.0 + 0.05 * k for k in range(200)]
+    dip = [check(t, 10.92 if t < 100.5 else 11.8) for t in ticks[:40]]  # 0.5 s below, then recovered
+    assert dip == [None] * 40
+    sag = {t: check(t, 10.6) for t in ticks[40:]}  # from 102.0 on, below for good
+    tripped = [t for t, r in sag.items() if r is fs.Reason.BATTERY_LOW]
+    assert tripped and tripped[0] == pytest.approx(104.0, abs=0.06) and all(r is None for t, r in sag.items()
+                                                                           if t < tripped[0])
+    assert check(ticks[-1] + 0.05, 11.8, pct=9.0) is fs.Reason.BATTERY_LOW  # the percentage: at once
