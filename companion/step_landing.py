@@ -4,6 +4,11 @@ The landing protocol: hold the last position, command the land mode (retrying), 
 in (or when it cannot be confirmed, so the flight controller's own setpoint-loss action takes over), then
 wait until landed and disarmed, asking again for the land mode when the link comes back and for a
 disarm after a few seconds on the ground. Every command goes through the vehicle actions.
+
+A stop (SIGTERM, Ctrl-C) does not end that wait while the link is up: the vehicle is still ours to land.
+With the link lost it does: nothing the companion sends arrives, and the flight controller's own link-loss
+failsafe has the vehicle. Measured (17 Dec): with the SITL killed, ``companion fly`` went on asking a dead
+link for a disarm, on the last (stale) ON_GROUND it had heard, and exited 67 s after its SIGTERM.
 """
 
 from __future__ import annotations
@@ -16,6 +21,7 @@ from companion.link import CommandError
 from companion.mission_state import MissionState
 from companion.setpoints import HoldSource
 from companion.status import FailsafeStatus
+from companion.telemetry import Snapshot
 
 DISARM_AFTER_ON_GROUND_S = 3.0  # ask for a disarm when the autopilot has not disarmed by itself by then
 LAND_RESEND_S = 2.0  # ask for the land mode again this often while the HEARTBEAT shows another mode
@@ -33,6 +39,9 @@ def land(f: Flight, deadline_s: float) -> None:
     streamer.set_source(HoldSource(f.position(), f.yaw_rad))
     f.expected_modes.add(act.land_mode)
     deadline = f.now() + deadline_s
+    if _stopping_with_the_link_lost(f, f.snapshot()):
+        streamer.stop()
+        return
     try:
         act.land(min(MODE_CONFIRM_MAX_S, deadline_s))
         f.emit("command", f"mode {act.land_mode}")
@@ -42,6 +51,15 @@ def land(f: Flight, deadline_s: float) -> None:
     streamer.stop()
     f.set_state(MissionState.LANDING, "landing")
     wait_disarmed(f, max(1.0, deadline - f.now()), command_disarm=True)
+
+
+def _stopping_with_the_link_lost(f: Flight, snap: Snapshot) -> bool:
+    """True (and said in the log) when a stop was asked for and the link is lost: give up the landing wait."""
+    if not f.parts.stop.is_set() or snap.connected:
+        return False
+    f.emit("error", f"stopping with the link lost: landing not confirmed (last heard: mode {snap.mode}, "
+           f"{snap.landed_state}); the flight controller's own link-loss failsafe has the vehicle")
+    return True
 
 
 def wait_disarmed(f: Flight, timeout_s: float, command_disarm: bool) -> None:
@@ -58,7 +76,9 @@ def wait_disarmed(f: Flight, timeout_s: float, command_disarm: bool) -> None:
             f.recorder.landed_position_m = snap.position_m
             return
         now = f.now()
-        if snap.landed_state == "ON_GROUND":
+        if _stopping_with_the_link_lost(f, snap):
+            return
+        if snap.landed_state == "ON_GROUND" and snap.connected:  # a stale ON_GROUND asks a dead link
             on_ground_since = on_ground_since or now
             if command_disarm and now - on_ground_since > DISARM_AFTER_ON_GROUND_S:
                 try:

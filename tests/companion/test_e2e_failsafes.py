@@ -6,6 +6,9 @@ takes depends on the machine's load, and a fault scheduled in SITL time once fel
 
 from __future__ import annotations
 
+import os
+import signal
+
 import numpy as np
 import pytest
 
@@ -72,6 +75,28 @@ def test_link_cut_lands_after_heartbeat_loss(flight_factory):  # type: ignore[no
     assert rc == 1, f.output()
     assert [e["reason"] for e in failsafes(f)][:1] == ["heartbeat_lost"]
     assert_landed_disarmed(f)
+    assert f.summary()["result"] == "aborted"
+    assert_logs_intact(f)
+
+
+def test_a_stop_with_the_autopilot_gone_does_not_wait_for_a_landing_it_cannot_confirm(flight_factory):  # type: ignore[no-untyped-def]
+    """The SITL dies on the leg; the companion fails safe (telemetry stale, land), then is told to stop. With
+    nothing left to hear it, it says so and exits instead of waiting out the landing deadline (it used to ask
+    a dead link for a disarm for 60 s). On the wall clock: on the autopilot's a dead SITL's time runs free."""
+    f = flight_factory(APARTMENT, config=FAST, clock="wall").start_sitl()
+    f.start_companion("armchair")
+    wait_state(f, ("outbound",), timeout_s=90.0)
+    assert f.sitl is not None
+    f.sitl.proc.kill()
+    f.sitl.proc.wait(10)
+    wait_until(lambda: {"telemetry_stale", "heartbeat_lost"} & {e["reason"] for e in failsafes(f)}, 30,
+               "the link-loss failsafe")
+    assert f.proc is not None
+    os.killpg(f.proc.pid, signal.SIGTERM)
+    rc = f.wait(20)  # the landing deadline is 60 s
+    assert rc == 1, f.output()
+    said = [e["message"] for e in f.events() if e["kind"] == "error"]
+    assert any(m.startswith("stopping with the link lost: landing not confirmed") for m in said), said
     assert f.summary()["result"] == "aborted"
     assert_logs_intact(f)
 
