@@ -3,7 +3,8 @@
 ::
 
   companion campaign [--homes N] [--seed S] [--workers W] [--base-instance N] [--speedup S]
-                     [--mission-timeout S] [--out DIR] [--json FILE] [--report DIR] [--ray ADDRESS]
+                     [--person-speedup S] [--mission-timeout S] [--out DIR] [--json FILE] [--report DIR]
+                     [--ray ADDRESS]
   companion campaign replay SEED [--instance N] [--speedup S] [--mission-timeout S] [--out DIR] [--json FILE]
 
 Exit status: 0 when no mission was unsafe, 1 when one was, 2 for bad input (one line on stderr).
@@ -82,6 +83,9 @@ def _campaign_parser() -> argparse.ArgumentParser:
     p.add_argument("--report", metavar="DIR", help="write report.md and clearance.png here")
     p.add_argument("--ray", metavar="ADDRESS", help="run the missions as tasks of the Ray cluster at ADDRESS "
                    "('local': start one here); needs the ray extra")
+    p.add_argument("--person-speedup", type=_speedup, default=None, metavar="S",
+                   help="missions with a person fly at this speed-up instead of --speedup (the companion's "
+                        "reaction takes wall time, which counts S times over in simulated time)")
     _common(p)
     return p
 
@@ -155,8 +159,9 @@ def _campaign(args: argparse.Namespace) -> int:
                                                         Path(tempfile.mkdtemp(prefix="campaign-")))
     out.mkdir(parents=True, exist_ok=True)
     seeds = [mission_seed(args.seed, i) for i in range(args.homes)]
+    people = "" if args.person_speedup is None else f" ({args.person_speedup:g} with a person)"
     print(f"companion campaign: {args.homes} missions, seed {args.seed}, {args.workers} workers from instance "
-          f"{args.base_instance}, speed-up {args.speedup:g}; mission folders in {out}", flush=True)
+          f"{args.base_instance}, speed-up {args.speedup:g}{people}; mission folders in {out}", flush=True)
     started = time.monotonic()
     stop = threading.Event()
     records: list[MissionRecord] = []
@@ -164,10 +169,10 @@ def _campaign(args: argparse.Namespace) -> int:
         from .ray_pool import run_ray
 
         stream = run_ray(seeds, out, args.ray, args.workers, args.base_instance, args.speedup,
-                         float(args.mission_timeout))
+                         float(args.mission_timeout), args.person_speedup)
     else:
         stream = run_pool(seeds, out, args.workers, args.base_instance, args.speedup, float(args.mission_timeout),
-                          stop)
+                          stop, person_speedup=args.person_speedup)
     try:
         for record in stream:
             records.append(record)

@@ -36,6 +36,16 @@ def check_instances(base_instance: int, workers: int) -> None:
                         f"within 0..{MAX_INSTANCE} (got {base_instance})")
 
 
+def speedup_for(seed: int, speedup: float, person_speedup: float | None) -> float:
+    """The SITL speed-up of the mission of ``seed``: ``person_speedup`` when a person walks in it (and one is
+    given), else ``speedup``. The companion's reaction to a person is computed in wall time, so at a speed-up
+    of S its latency counts S times over in simulated time: missions with people may need a slower SITL than
+    the rest to be judged fairly."""
+    if person_speedup is None:
+        return speedup
+    return person_speedup if draw_mission(seed).person is not None else speedup
+
+
 def fly_one(seed: int, instance: int, out_dir: Path, speedup: float, timeout_s: float,
             stop: threading.Event | None = None) -> MissionRecord:
     """Draw and fly the mission of ``seed`` in ``out_dir / f"m-{seed}"``; a SITL that does not start is
@@ -55,8 +65,10 @@ def fly_one(seed: int, instance: int, out_dir: Path, speedup: float, timeout_s: 
 
 def run_pool(seeds: Sequence[int], out_dir: Path, workers: int, base_instance: int, speedup: float,
              timeout_s: float, stop: threading.Event | None = None,
-             fly: Callable[..., MissionRecord] = fly_one) -> Iterator[MissionRecord]:
-    """Fly every seed's mission on ``workers`` instances; yields each record as it finishes."""
+             fly: Callable[..., MissionRecord] = fly_one,
+             person_speedup: float | None = None) -> Iterator[MissionRecord]:
+    """Fly every seed's mission on ``workers`` instances (at :func:`speedup_for`); yields each record as it
+    finishes."""
     check_instances(base_instance, workers)
     free: queue.Queue[int] = queue.Queue()
     for k in range(workers):
@@ -65,7 +77,7 @@ def run_pool(seeds: Sequence[int], out_dir: Path, workers: int, base_instance: i
     def task(seed: int) -> MissionRecord:
         instance = free.get()
         try:
-            return fly(seed, instance, out_dir, speedup, timeout_s, stop)
+            return fly(seed, instance, out_dir, speedup_for(seed, speedup, person_speedup), timeout_s, stop)
         finally:
             free.put(instance)
 

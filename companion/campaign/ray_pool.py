@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from .draw import draw_mission
-from .pool import check_instances, fly_one
+from .pool import check_instances, fly_one, speedup_for
 from .runner import MissionRecord, replay_command
 
 
@@ -53,7 +53,7 @@ def _record(doc: dict[str, Any], attempts: int) -> MissionRecord:
 
 
 def run_ray(seeds: Sequence[int], out_dir: Path, address: str, workers: int, base_instance: int,
-            speedup: float, timeout_s: float) -> Iterator[MissionRecord]:
+            speedup: float, timeout_s: float, person_speedup: float | None = None) -> Iterator[MissionRecord]:
     """Fly every seed's mission as Ray tasks on the cluster at ``address`` ("local": start one here)."""
     check_instances(base_instance, workers)
     ray = _ray()
@@ -69,7 +69,7 @@ def run_ray(seeds: Sequence[int], out_dir: Path, address: str, workers: int, bas
     running: dict[Any, tuple[int, int, int]] = {}  # object ref -> (seed, instance, attempt)
 
     def submit(seed: int, instance: int, attempt: int) -> None:
-        ref = remote.remote(seed, instance, str(out_dir), speedup, timeout_s)
+        ref = remote.remote(seed, instance, str(out_dir), speedup_for(seed, speedup, person_speedup), timeout_s)
         running[ref] = (seed, instance, attempt)
 
     try:
@@ -86,7 +86,8 @@ def run_ray(seeds: Sequence[int], out_dir: Path, address: str, workers: int, bas
                     submit(seed, instance, 2)  # the same instance: the new attempt kills the dead one's leftovers
                     continue
                 free.append(instance)
-                yield _not_flown(seed, out_dir, speedup, f"worker died twice: {type(exc).__name__}")
+                yield _not_flown(seed, out_dir, speedup_for(seed, speedup, person_speedup),
+                                 f"worker died twice: {type(exc).__name__}")
                 continue
             free.append(instance)
             yield _record(doc, attempt)

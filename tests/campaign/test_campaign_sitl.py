@@ -1,5 +1,6 @@
-"""A small campaign through the CLI against real SITLs (instances 160..167, tests/helpers/sitl.py), then
-one of its missions replayed from the report's replay command: same home, same outcome.
+"""A 20-mission campaign through the CLI against real SITLs (instances 160..167, tests/helpers/sitl.py),
+then one of its missions replayed from the report's replay command: same home, same outcome. Missions with
+a person fly at 2x (the companion's reaction takes wall time), the others at 10x.
 
 Completed missions are checked against the watcher's own track (the mission folder's watcher-samples.csv):
 the vehicle got within 0.5 m of the place and was last seen on the floor, disarmed.
@@ -26,7 +27,8 @@ from tests.helpers.sitl import REPO_ROOT
 pytestmark = [pytest.mark.sitl, pytest.mark.slow]
 BASE_INSTANCE = 160  # the campaign flies on 160 and 161, the replay on 162
 REPLAY_INSTANCE = 162
-CAMPAIGN_TIMEOUT_S, REPLAY_TIMEOUT_S = 600, 300  # wall-clock bounds on the two runs, never the thing checked
+CAMPAIGN_TIMEOUT_S, REPLAY_TIMEOUT_S = 900, 300  # wall-clock bounds on the two runs, never the thing checked
+HOMES, SPEEDUP, PERSON_SPEEDUP = 20, 10, 2
 KEYS = {"seed": int, "home": str, "outcome": str, "reason": str, "duration_s": float}
 
 
@@ -58,17 +60,20 @@ def _check_completed(mission: dict[str, object]) -> None:
     assert json.loads((folder / "summary.json").read_text())["result"] == "completed"
 
 
-# the suite's 300 s default is less than the two runs' own bounds: the campaign took 259 s beside the rest of the
-# suite here and more than 300 s in CI; the bound that matters is each run's, below
+# the suite's 300 s default is less than the two runs' own bounds: 4 missions at 2x took 259 s beside the rest
+# of the suite here and more than 300 s in CI; the bound that matters is each run's, below
 @pytest.mark.timeout(CAMPAIGN_TIMEOUT_S + REPLAY_TIMEOUT_S + 60)
 def test_a_small_campaign_and_a_replay(tmp_path: Path) -> None:
     out_json, report = tmp_path / "campaign.json", tmp_path / "report"
-    run = _companion("campaign", "--homes", "4", "--seed", "1", "--workers", "2", "--base-instance",
-                     str(BASE_INSTANCE), "--speedup", "2", "--json", str(out_json), "--report", str(report),
-                     timeout_s=CAMPAIGN_TIMEOUT_S)
+    run = _companion("campaign", "--homes", str(HOMES), "--seed", "1", "--workers", "2", "--base-instance",
+                     str(BASE_INSTANCE), "--speedup", str(SPEEDUP), "--person-speedup", str(PERSON_SPEEDUP),
+                     "--json", str(out_json), "--report", str(report), timeout_s=CAMPAIGN_TIMEOUT_S)
     doc = json.loads(out_json.read_text())
     missions = doc["missions"]
-    assert sorted(m["seed"] for m in missions) == sorted(mission_seed(1, i) for i in range(4)), run.stdout
+    assert sorted(m["seed"] for m in missions) == sorted(mission_seed(1, i) for i in range(HOMES)), run.stdout
+    assert any(m["person"] for m in missions) and not all(m["person"] for m in missions)
+    for m in missions:  # each flown, and to be replayed, at its own speed-up
+        assert m["replay"].endswith(f"--speedup {PERSON_SPEEDUP if m['person'] else SPEEDUP}"), m
     unsafe = [m for m in missions if m["outcome"] == "unsafe"]
     assert run.returncode == (1 if unsafe else 0), run.stdout + run.stderr
     for m in missions:
@@ -81,7 +86,7 @@ def test_a_small_campaign_and_a_replay(tmp_path: Path) -> None:
         if m["outcome"] == "completed":
             _check_completed(m)
     summary = doc["summary"]
-    assert summary["missions"] == 4 and sum(summary["outcomes"].values()) == 4
+    assert summary["missions"] == HOMES and sum(summary["outcomes"].values()) == HOMES
     assert summary["outcomes"]["completed"] == sum(m["outcome"] == "completed" for m in missions)
 
     text = (report / "report.md").read_text()

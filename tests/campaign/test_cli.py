@@ -17,6 +17,7 @@ from companion.cli import main
     (["--base-instance", "990", "--workers", "20"],
      "companion campaign: --base-instance: instances 990..1009 must lie within 0..999 (got 990)"),
     (["--speedup", "0"], "companion campaign: error: argument --speedup: must be 0.1..50 (got 0)"),
+    (["--person-speedup", "90"], "companion campaign: error: argument --person-speedup: must be 0.1..50 (got 90)"),
     (["--json", "/nonexistent-dir/c.json"],
      "companion campaign: --json /nonexistent-dir/c.json: cannot write: No such file or directory"),
     (["--colour", "red"], "companion campaign: error: unrecognized arguments: --colour red"),
