@@ -89,6 +89,24 @@ def track_takeoff_s(rows: np.ndarray) -> float | None:
     return float(rows[up[0], 0]) if len(up) else None
 
 
+def first_metre_s(track: np.ndarray) -> float | None:
+    """The time (column 0) at which a track (N, 3+: t, x, y, ...) is first 1 m from its first point."""
+    far = np.flatnonzero(np.hypot(track[:, 1] - track[0, 1], track[:, 2] - track[0, 2]) > 1.0)
+    return float(track[far[0], 0]) if len(far) else None
+
+
+def start_lag_s(folder: Path, place: str, calibration: Calibration | None) -> float | None:
+    """How much later than its place's calibration flight this flight was 1 m along its way, counted from
+    the takeoff (the walks' clock): near 0 when the walk met the vehicle as drawn; None without the data."""
+    took_off = folder_takeoff_s(folder)
+    air = airborne_track(folder)
+    cal = None if calibration is None else calibration.first_metre_s(place)
+    if took_off is None or air is None or cal is None:
+        return None
+    mine = first_metre_s(air)
+    return None if mine is None else round(mine - took_off - cal, 2)
+
+
 def folder_takeoff_s(folder: Path) -> float | None:
     """The SITL's takeoff (boot s) from its STATUSTEXT in the watcher's texts; None without one."""
     try:
@@ -123,6 +141,11 @@ class Calibration:
             if len(there):
                 tracks[place] = air[: int(there[0]) + 1, :3]
         return cls(tracks)
+
+    def first_metre_s(self, place: str) -> float | None:
+        """Seconds from the takeoff to the vehicle's first metre along the way out to ``place``."""
+        track = self.tracks.get(place)
+        return None if track is None else first_metre_s(track)
 
     def passage_s(self, place: str, point_xy: np.ndarray) -> float | None:
         track = self.tracks.get(place)
@@ -225,14 +248,16 @@ def realised_offset_s(c: Crossing, folder: Path, point_xy: np.ndarray) -> float 
 
 
 def fly_crossing(c: Crossing, home: Home, instance: int, out: Path, speedup: float,
-                 sitl_args: tuple[str, ...], point_xy: np.ndarray) -> dict[str, Any]:
+                 sitl_args: tuple[str, ...], point_xy: np.ndarray,
+                 calibration: Calibration | None = None) -> dict[str, Any]:
     mission = Mission(c.seed, home, c.place, (), c.person)
     folder = out / f"crossing-{c.index:03d}"
     rec: MissionRecord = run_mission(mission, instance, folder, speedup=speedup, sitl_args=sitl_args)
     timed, p50, worst = _latency(folder)
     return {"crossing": {k: v for k, v in asdict(c).items() if k != "person"}, "person": asdict(c.person),
             "record": asdict(rec), "reactions_timed": timed, "latency_ms_p50": p50, "latency_ms_max": worst,
-            "realised_offset_s": realised_offset_s(c, folder, point_xy)}
+            "realised_offset_s": realised_offset_s(c, folder, point_xy),
+            "start_lag_s": start_lag_s(folder, c.place, calibration)}
 
 
 def fly_plain(place: str, k: int, home: Home, instance: int, out: Path, speedup: float, sensing: bool,
@@ -311,6 +336,12 @@ def report(crossings: list[dict[str, Any]], baseline: list[dict[str, Any]], args
         lines.append(f"timing as flown (person at the crossing point minus the vehicle's closest passage, s): "
                      f"p5 {q[0]:+.1f}, median {q[1]:+.1f}, p95 {q[2]:+.1f}; within +-2 s: "
                      f"{int(np.sum(np.abs(offs) <= 2.0))} of {len(offs)}")
+    lags = np.array([r["start_lag_s"] for r in crossings if r.get("start_lag_s") is not None])
+    if len(lags):
+        q = np.percentile(lags, [5, 50, 95])
+        lines.append(f"the walks' clock: 1 m along the way after the takeoff, against the calibration flight (s): "
+                     f"p5 {q[0]:+.2f}, median {q[1]:+.2f}, p95 {q[2]:+.2f}; within 0.5 s: "
+                     f"{int(np.sum(np.abs(lags) <= 0.5))} of {len(lags)} (later: slowed for the person already)")
     if len(lat_max):
         lines.append(f"reaction latency (scan arrival to braking decision, wall ms) over {len(lat_max)} crossings "
                      f"with a braking onset: median of medians {np.median(lat_p50):.1f}, p95 of maxima "
@@ -382,7 +413,7 @@ def main(argv: list[str] | None = None) -> int:
 
     signal.signal(signal.SIGTERM, on_sigterm)
     jobs: list[Any] = [lambda inst, c=c: fly_crossing(c, home, inst, args.work, args.speedup, sitl_args,
-                                                     np.asarray(c.point_xy_m))
+                                                     np.asarray(c.point_xy_m), calibration)
                        for c in drawn]
     try:
         crossings = run_pool(jobs, args.workers, args.instance0)
