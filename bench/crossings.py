@@ -310,6 +310,17 @@ def run_pool(jobs: list[Any], workers: int, instance0: int = INSTANCE0) -> list[
     return [f.result() for f in futures]
 
 
+def _spread(crossings: list[dict[str, Any]], key: str, within_s: float, title: str, tail: str) -> list[str]:
+    """One report line: p5, median and p95 of ``key`` over the crossings that have it, and how many lie
+    within +-``within_s``; no line when none has it."""
+    v = np.array([r[key] for r in crossings if r.get(key) is not None], dtype=float)
+    if not len(v):
+        return []
+    q = np.percentile(v, [5, 50, 95])
+    return [f"{title}: p5 {q[0]:+.2f}, median {q[1]:+.2f}, p95 {q[2]:+.2f}; within +-{within_s:g} s: "
+            f"{int(np.sum(np.abs(v) <= within_s))} of {len(v)}{tail}"]
+
+
 def report(crossings: list[dict[str, Any]], baseline: list[dict[str, Any]], args: argparse.Namespace,
            wall_s: float) -> str:
     outcomes: dict[str, int] = {}
@@ -330,18 +341,10 @@ def report(crossings: list[dict[str, Any]], baseline: list[dict[str, Any]], args
         q = np.percentile(dists, [0, 5, 25, 50])
         lines.append(f"least distance, vehicle centre to the person's surface (m): min {q[0]:.2f}, p5 {q[1]:.2f}, "
                      f"p25 {q[2]:.2f}, median {q[3]:.2f} (n {len(dists)})")
-    offs = np.array([r["realised_offset_s"] for r in crossings if r.get("realised_offset_s") is not None])
-    if len(offs):
-        q = np.percentile(offs, [5, 50, 95])
-        lines.append(f"timing as flown (person at the crossing point minus the vehicle's closest passage, s): "
-                     f"p5 {q[0]:+.1f}, median {q[1]:+.1f}, p95 {q[2]:+.1f}; within +-2 s: "
-                     f"{int(np.sum(np.abs(offs) <= 2.0))} of {len(offs)}")
-    lags = np.array([r["start_lag_s"] for r in crossings if r.get("start_lag_s") is not None])
-    if len(lags):
-        q = np.percentile(lags, [5, 50, 95])
-        lines.append(f"the walks' clock: 1 m along the way after the takeoff, against the calibration flight (s): "
-                     f"p5 {q[0]:+.2f}, median {q[1]:+.2f}, p95 {q[2]:+.2f}; within 0.5 s: "
-                     f"{int(np.sum(np.abs(lags) <= 0.5))} of {len(lags)} (later: slowed for the person already)")
+    lines += _spread(crossings, "realised_offset_s", 2.0, "timing as flown (person at the crossing point minus "
+                     "the vehicle's closest passage, s)", "")
+    lines += _spread(crossings, "start_lag_s", 0.5, "the walks' clock: 1 m along the way after the takeoff, "
+                     "against the calibration flight (s)", " (later: slowed for the person already)")
     if len(lat_max):
         lines.append(f"reaction latency (scan arrival to braking decision, wall ms) over {len(lat_max)} crossings "
                      f"with a braking onset: median of medians {np.median(lat_p50):.1f}, p95 of maxima "
