@@ -63,7 +63,7 @@ def _check_completed(mission: dict[str, object]) -> None:
 # the suite's 300 s default is less than the two runs' own bounds: 4 missions at 2x took 259 s beside the rest
 # of the suite here and more than 300 s in CI; the bound that matters is each run's, below
 @pytest.mark.timeout(CAMPAIGN_TIMEOUT_S + REPLAY_TIMEOUT_S + 60)
-def test_a_small_campaign_and_a_replay(tmp_path: Path) -> None:
+def test_a_20_mission_campaign_and_a_replay(tmp_path: Path) -> None:
     out_json, report = tmp_path / "campaign.json", tmp_path / "report"
     run = _companion("campaign", "--homes", str(HOMES), "--seed", "1", "--workers", "2", "--base-instance",
                      str(BASE_INSTANCE), "--speedup", str(SPEEDUP), "--person-speedup", str(PERSON_SPEEDUP),
