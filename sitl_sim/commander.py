@@ -83,11 +83,6 @@ class Commander:
     def position_valid(self, now_s: float) -> bool:
         return now_s >= self.config.estimator_init_s and not self.position_lost
 
-    @property
-    def took_off(self) -> bool:
-        """Armed and off the ground at least once since the last arming."""
-        return self._took_off
-
     def on_ground(self) -> bool:
         """The vehicle's ground contact, or PX4-style land detection (stalled descent on a surface)."""
         return bool(self.vehicle.state.landed) or self._land_detected_s >= 1.0

@@ -114,10 +114,11 @@ class SensorSuite:
         """One step of ``endpoint`` (a :class:`~sitl_sim.endpoint.Endpoint`) at its ``now_s``."""
         now_s = endpoint.now_s
         faults = endpoint.faults
-        if self.takeoff_s is None and endpoint.commander.took_off:
+        commander = endpoint.commander
+        if self.takeoff_s is None and commander.armed and not commander.on_ground():  # the first takeoff
             self.takeoff_s = now_s
             if self.world.starts_at_takeoff:
-                endpoint.commander.announce(SEV_INFO, TAKEOFF_TEXT.format(now_s))
+                commander.announce(SEV_INFO, TAKEOFF_TEXT.format(now_s))
         if self.world.actors and now_s >= self._next_contact_s:
             self._next_contact_s = max(self._next_contact_s + CONTACT_PERIOD_S, now_s)
             self._contacts(now_s)

@@ -184,7 +184,7 @@ def test_a_walk_on_the_takeoff_clock_starts_when_the_vehicle_leaves_the_ground_a
     c.command(400, 1)  # arm
     c.command(22, 0, 0, 0, math.nan, math.nan, math.nan, 1.0)  # take off to 1 m
     c.run(1.0)
-    assert c.ep.commander.took_off and suite.takeoff_s is not None and 3.0 < suite.takeoff_s < 4.0
+    assert not c.ep.commander.on_ground() and suite.takeoff_s is not None and 3.0 < suite.takeoff_s < 4.0
     texts = [t for t in c.texts() if t.startswith("world:")]
     assert texts == [TAKEOFF_TEXT.format(suite.takeoff_s)]
     walked_m = suite._actor_xy(c.ep.now_s)[0, 0] - 3.0  # 1 m/s from takeoff + 0.5 s
