@@ -190,7 +190,6 @@ class FailsafeSupervisor:
             self._last = (key, now_s)
         return verdict
 
-
     def _count_low_voltage(self, snap: Snapshot, now_s: float) -> None:
         """Since when the voltage has been below ``safety.battery_min_v`` in every snapshot (None: it is not)."""
         min_v = self.cfg.safety.battery_min_v

@@ -9,6 +9,7 @@ place's room. The mix (every probability and range) is documented in docs/campai
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -153,8 +154,10 @@ def _person(rng: np.random.Generator, home: Home, place: str) -> PersonWalk | No
     return None
 
 
+@functools.lru_cache(maxsize=64)  # the pool asks for a mission's speed-up before flying it: one draw (0.18 s)
 def draw_mission(seed: int) -> Mission:
-    """The mission of ``seed``: always the same home, place, faults and person for the same seed."""
+    """The mission of ``seed``: always the same home, place, faults and person for the same seed (immutable,
+    so drawn once per process and shared)."""
     rng = np.random.default_rng(seed)
     home = generate_home(rng, name=f"home-{seed}")
     place = home.places[int(rng.integers(len(home.places)))]
