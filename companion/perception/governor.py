@@ -35,7 +35,7 @@ def allowed_speed_m_s(free_distance_m: float, config: SensingConfig, data_age_s:
         return 0.0
     a = config.brake_accel_m_s2
     t = config.reaction_time_s + max(data_age_s, 0.0)
-    return a * (math.sqrt(t * t + 2.0 * usable / a) - t)
+    return max(0.0, a * (math.sqrt(t * t + 2.0 * usable / a) - t))  # subnormal t: t * t underflows below t
 
 
 def stopping_distance_m(speed_m_s: float, config: SensingConfig, data_age_s: float = 0.0) -> float:

@@ -86,3 +86,10 @@ def test_allowed_speed_is_the_largest_safe_speed(d, margin, delay, accel, age):
         assert v == 0.0
     else:
         assert stopping_distance_m(v, cfg, age) == pytest.approx(d, rel=1e-9, abs=1e-9)
+
+
+def test_regression_a_subnormal_data_age_gives_no_negative_speed():
+    """Found by hypothesis in a clean run (17 Dec): a data age of 2.2e-311 s squared underflows to 0 while the
+    age itself does not, and the speed came out at -8.9e-311 m/s."""
+    cfg = SensingConfig(stop_margin_m=0.0, sensor_delay_s=0.0, control_delay_s=0.0, brake_accel_m_s2=4.0)
+    assert allowed_speed_m_s(5e-324, cfg, 2.225073858507e-311) == 0.0
