@@ -127,3 +127,11 @@ def test_a_walk_that_starts_at_takeoff_is_placed_from_the_sitls_takeoff_text() -
     assert classify(ROOM, "shelf", walk, hover, DONE).min_person_distance_m == pytest.approx(0.0)
     late = replace(hover, takeoff_s=25.0)  # the walk would start after the last sample: 1.5 m - 0.25 m
     assert classify(ROOM, "shelf", walk, late, DONE).min_person_distance_m == pytest.approx(1.25, abs=1e-6)
+
+
+def test_the_watcher_reads_the_takeoff_text_the_sitl_writes():
+    """The two sides of one STATUSTEXT: sitl_sim.world.TAKEOFF_TEXT and the watcher's pattern (the campaign does
+    not import the SITL, so the format lives twice; this pins them together)."""
+    from sitl_sim.world import TAKEOFF_TEXT
+
+    assert takeoff_s([TAKEOFF_TEXT.format(27.6543)]) == pytest.approx(27.654)
